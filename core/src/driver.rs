@@ -1,0 +1,88 @@
+//! The robot-driver plugin kind: the real Franka, a simulated Panda, or anything that reads a
+//! state and takes joint torques every 1 ms.
+
+use crate::params::{ParamSpec, Params};
+use crate::plugin::PluginError;
+use crate::robot::{RobotModel, RobotState};
+use crate::spatial::{JointVector, Pose};
+use thiserror::Error;
+
+/// What the executor must know about a driver before it runs.
+#[derive(Clone, Debug)]
+pub struct DriverInfo {
+    /// Plugin name, for logs.
+    pub name: String,
+    /// Control period [s] (0.001 for the Franka's 1 kHz loop).
+    pub period_s: f64,
+    /// Per-joint torque limit [Nm]; commands are clamped to it.
+    pub torque_limit: JointVector,
+    /// Torque rate limit [Nm/s]; each tick moves at most `rate * period_s` from the last command.
+    pub torque_rate_limit: f64,
+    /// Whether the robot adds gravity compensation itself (the real Franka does), so the control
+    /// law must leave g(q) out of its command.
+    pub adds_gravity: bool,
+    /// Whether `write` advances simulated time (virtual clock) instead of the robot pacing the
+    /// loop in real time.
+    pub simulated: bool,
+}
+
+/// What a trial starts from.
+#[derive(Clone, Debug)]
+pub struct TrialSetup {
+    /// The hole's true pose in the base frame, when the driver knows it (a simulator does). The
+    /// success predicate is judged against it; skills only see the task's nominal hole.
+    pub true_hole: Option<Pose>,
+}
+
+/// A driver failure. The executor stops the trial and reports it.
+#[derive(Debug, Error)]
+pub enum DriverError {
+    /// The driver could not start or reset.
+    #[error("driver setup failed: {0}")]
+    Setup(String),
+    /// The robot or simulator reported a fault during the trial.
+    #[error("driver fault: {0}")]
+    Fault(String),
+}
+
+/// A robot the executor can drive at 1 kHz.
+///
+/// Call order per trial: [`RobotDriver::start_trial`], then per tick [`RobotDriver::read`] and
+/// [`RobotDriver::write`]. `read` of a real-time driver blocks until the robot's next tick; that
+/// wait is the real-time clock. A simulated driver advances its world by one period in `write`.
+pub trait RobotDriver: Send {
+    /// Static facts about the robot.
+    fn info(&self) -> &DriverInfo;
+    /// Puts the robot (or the simulated world, perturbed from `seed`) in its start state.
+    fn start_trial(&mut self, seed: u64) -> Result<TrialSetup, DriverError>;
+    /// Reads the current state and model. Must not allocate.
+    fn read(&mut self, state: &mut RobotState, model: &mut RobotModel) -> Result<(), DriverError>;
+    /// Applies joint torques (already clamped to the limits) until the next tick. Must not
+    /// allocate.
+    fn write(&mut self, tau: &JointVector) -> Result<(), DriverError>;
+    /// Ends the trial (a real robot stops its motion here).
+    fn finish_trial(&mut self) {}
+}
+
+/// Builds drivers of one kind from task parameters.
+pub trait DriverFactory: Send + Sync {
+    /// Name used in task files (`driver: {plugin: NAME}`).
+    fn name(&self) -> &str;
+    /// One-line description.
+    fn description(&self) -> &str;
+    /// Accepted parameters.
+    fn params(&self) -> &[ParamSpec];
+    /// Builds a driver. `context` carries the task's object and hole, which a simulator needs.
+    fn create(&self, params: &Params, context: &DriverContext) -> Result<Box<dyn RobotDriver>, PluginError>;
+}
+
+/// Task facts a driver may need at construction.
+#[derive(Clone, Debug)]
+pub struct DriverContext {
+    /// The object file named by the task, resolved to a path, if any.
+    pub object_file: Option<std::path::PathBuf>,
+    /// Nominal hole pose in the base frame.
+    pub hole: Pose,
+    /// Base seed of the run.
+    pub seed: u64,
+}

@@ -1,0 +1,19 @@
+//! tacdiff's framework: the boxes of the paper's Figure 1 (observation, policy, filter, executor,
+//! driver) and what surrounds them (tree, script, task, plugin, recorder).
+//!
+//! Data flows one way each 1 ms tick: driver state -> observation -> tree and policy -> filter ->
+//! control law -> driver command. See `doc/design.md` at the repository root.
+#![warn(missing_docs)]
+
+pub mod command;
+pub mod driver;
+pub mod filter;
+pub mod observation;
+pub mod params;
+pub mod plugin;
+pub mod policy;
+pub mod primitive;
+pub mod robot;
+pub mod spatial;
+
+pub use nalgebra;

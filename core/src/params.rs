@@ -1,0 +1,222 @@
+//! Typed, documented parameters of plugins and primitives.
+//!
+//! Every plugin declares its parameters as [`ParamSpec`]s. The same table validates task and tree
+//! files (type, range, unknown names) and generates the reference (`tacdiff primitives`), so the
+//! docs cannot drift from the code.
+
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// The type of a parameter.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParamKind {
+    /// A real number.
+    Scalar,
+    /// A list of exactly N real numbers.
+    Vector(usize),
+    /// An integer.
+    Integer,
+    /// true or false.
+    Bool,
+    /// A string (a file path, a name).
+    Text,
+}
+
+/// A parameter's default.
+#[derive(Clone, Copy, Debug, Serialize)]
+#[serde(untagged)]
+pub enum ParamDefault {
+    /// No default: the parameter must be given.
+    Required,
+    /// A scalar default.
+    Scalar(f64),
+    /// A vector default.
+    Vector(&'static [f64]),
+    /// An integer default.
+    Integer(i64),
+    /// A boolean default.
+    Bool(bool),
+    /// A text default.
+    Text(&'static str),
+}
+
+/// One declared parameter.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ParamSpec {
+    /// Name as written in YAML (units in the name where ambiguous: `force_n`, `speed_m_s`).
+    pub name: &'static str,
+    /// Type.
+    pub kind: ParamKind,
+    /// SI unit of each value ("N", "m/s", "1" for dimensionless).
+    pub unit: &'static str,
+    /// Default value.
+    pub default: ParamDefault,
+    /// Inclusive lower bound of each numeric value.
+    pub min: f64,
+    /// Inclusive upper bound of each numeric value.
+    pub max: f64,
+    /// What it does.
+    pub doc: &'static str,
+}
+
+impl ParamSpec {
+    /// A real-number parameter.
+    pub const fn scalar(name: &'static str, unit: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> Self {
+        Self { name, kind: ParamKind::Scalar, unit, default: ParamDefault::Scalar(default), min, max, doc }
+    }
+
+    /// A parameter of `N` real numbers.
+    pub const fn vector(
+        name: &'static str,
+        unit: &'static str,
+        default: &'static [f64],
+        min: f64,
+        max: f64,
+        doc: &'static str,
+    ) -> Self {
+        Self { name, kind: ParamKind::Vector(default.len()), unit, default: ParamDefault::Vector(default), min, max, doc }
+    }
+
+    /// An integer parameter.
+    pub const fn integer(name: &'static str, default: i64, min: f64, max: f64, doc: &'static str) -> Self {
+        Self { name, kind: ParamKind::Integer, unit: "1", default: ParamDefault::Integer(default), min, max, doc }
+    }
+
+    /// A boolean parameter.
+    pub const fn flag(name: &'static str, default: bool, doc: &'static str) -> Self {
+        Self { name, kind: ParamKind::Bool, unit: "", default: ParamDefault::Bool(default), min: 0.0, max: 1.0, doc }
+    }
+
+    /// A text parameter; `default` of `None` makes it required.
+    pub const fn text(name: &'static str, default: Option<&'static str>, doc: &'static str) -> Self {
+        let default = match default {
+            Some(t) => ParamDefault::Text(t),
+            None => ParamDefault::Required,
+        };
+        Self { name, kind: ParamKind::Text, unit: "", default, min: 0.0, max: 0.0, doc }
+    }
+
+    /// A short rendering of the type, for docs and errors.
+    pub fn type_name(&self) -> String {
+        match self.kind {
+            ParamKind::Scalar => "number".into(),
+            ParamKind::Vector(n) => format!("list of {n} numbers"),
+            ParamKind::Integer => "integer".into(),
+            ParamKind::Bool => "bool".into(),
+            ParamKind::Text => "string".into(),
+        }
+    }
+}
+
+/// A resolved parameter value.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    /// A real number.
+    Scalar(f64),
+    /// A list of real numbers.
+    Vector(Vec<f64>),
+    /// An integer.
+    Integer(i64),
+    /// A boolean.
+    Bool(bool),
+    /// A string.
+    Text(String),
+}
+
+/// A full set of parameters, defaults filled in, already checked against the specs.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Params {
+    values: BTreeMap<String, ParamValue>,
+}
+
+impl Params {
+    /// Parameters from already-validated values.
+    pub fn from_map(values: BTreeMap<String, ParamValue>) -> Self {
+        Self { values }
+    }
+
+    /// Fills in every default of `specs` (the parameters a user left out).
+    pub fn defaults(specs: &[ParamSpec]) -> Self {
+        let mut p = Self::default();
+        p.fill_defaults(specs);
+        p
+    }
+
+    /// Adds defaults for the specs not yet present.
+    pub fn fill_defaults(&mut self, specs: &[ParamSpec]) {
+        for s in specs {
+            if self.values.contains_key(s.name) {
+                continue;
+            }
+            let v = match s.default {
+                ParamDefault::Required => continue,
+                ParamDefault::Scalar(x) => ParamValue::Scalar(x),
+                ParamDefault::Vector(v) => ParamValue::Vector(v.to_vec()),
+                ParamDefault::Integer(i) => ParamValue::Integer(i),
+                ParamDefault::Bool(b) => ParamValue::Bool(b),
+                ParamDefault::Text(t) => ParamValue::Text(t.to_string()),
+            };
+            self.values.insert(s.name.to_string(), v);
+        }
+    }
+
+    /// Sets a value.
+    pub fn set(&mut self, name: &str, value: ParamValue) {
+        self.values.insert(name.to_string(), value);
+    }
+
+    /// All values.
+    pub fn iter(&self) -> impl Iterator<Item = (&String, &ParamValue)> {
+        self.values.iter()
+    }
+
+    /// A scalar (integers convert). Panics never: a missing or mistyped value yields `NaN`,
+    /// which only happens when a plugin reads a name it did not declare.
+    pub fn scalar(&self, name: &str) -> f64 {
+        match self.values.get(name) {
+            Some(ParamValue::Scalar(x)) => *x,
+            Some(ParamValue::Integer(i)) => *i as f64,
+            _ => f64::NAN,
+        }
+    }
+
+    /// A vector of exactly `N` values (missing entries are `NaN`, see [`Params::scalar`]).
+    pub fn vector<const N: usize>(&self, name: &str) -> [f64; N] {
+        let mut out = [f64::NAN; N];
+        if let Some(ParamValue::Vector(v)) = self.values.get(name) {
+            for (o, x) in out.iter_mut().zip(v) {
+                *o = *x;
+            }
+        }
+        out
+    }
+
+    /// An integer (0 when absent).
+    pub fn integer(&self, name: &str) -> i64 {
+        match self.values.get(name) {
+            Some(ParamValue::Integer(i)) => *i,
+            Some(ParamValue::Scalar(x)) => *x as i64,
+            _ => 0,
+        }
+    }
+
+    /// A boolean (false when absent).
+    pub fn flag(&self, name: &str) -> bool {
+        matches!(self.values.get(name), Some(ParamValue::Bool(true)))
+    }
+
+    /// A string (empty when absent).
+    pub fn text(&self, name: &str) -> &str {
+        match self.values.get(name) {
+            Some(ParamValue::Text(t)) => t,
+            _ => "",
+        }
+    }
+
+    /// The parameters as a JSON object (what external plugins receive).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(&self.values).unwrap_or_else(|_| "{}".to_string())
+    }
+}

@@ -1,0 +1,59 @@
+//! The plugin registry: built-in plugins registered statically, external ones loaded from
+//! `cdylib`s through the C ABI of [`tacdiff_abi`].
+
+mod external;
+mod registry;
+
+pub use external::{ExternalLibrary, load_library};
+pub use registry::{PluginEntry, PluginKind, PluginSource, Registry};
+
+use thiserror::Error;
+
+/// A plugin failed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum PluginError {
+    /// Parameters were rejected when building the plugin.
+    #[error("invalid parameters: {0}")]
+    Params(String),
+    /// The plugin reported an error while running.
+    #[error("{0}")]
+    Failed(String),
+    /// The plugin panicked; the panic was caught at the boundary.
+    #[error("plugin panicked: {0}")]
+    Panicked(String),
+    /// An external library could not be loaded.
+    #[error("cannot load plugin {path}: {reason}")]
+    Load {
+        /// The library path.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+    /// An external library was built against another ABI version.
+    #[error("plugin {path} was built for tacdiff plugin API version {found}, this tacdiff speaks version {expected}; rebuild it against tacdiff-abi {expected}")]
+    VersionMismatch {
+        /// The library path.
+        path: String,
+        /// The version the library reports.
+        found: u32,
+        /// The host's version.
+        expected: u32,
+    },
+}
+
+/// Runs `f`, turning a panic into [`PluginError::Panicked`]: how built-in plugins are contained.
+pub fn contain<T>(f: impl FnOnce() -> Result<T, PluginError>) -> Result<T, PluginError> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(p) => {
+            let msg = if let Some(s) = p.downcast_ref::<&str>() {
+                (*s).to_string()
+            } else if let Some(s) = p.downcast_ref::<String>() {
+                s.clone()
+            } else {
+                "unknown panic".to_string()
+            };
+            Err(PluginError::Panicked(msg))
+        }
+    }
+}
