@@ -1,0 +1,161 @@
+//! The architecture and sampler configuration, stored as JSON beside the weights.
+//!
+//! Where the paper and the released code differ, the value is configurable and defaults to the
+//! released code: `beta2` 0.02 (the paper's table says 0.01), `extra_steps` 8 (the paper does not
+//! mention them), `normalise` false (the released code feeds raw SI units).
+
+use crate::ModelError;
+use serde::{Deserialize, Serialize};
+
+/// Configuration of the noise estimator and its DDPM sampler.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Width N of fc1..fc3 (128, 256, 512, 1024 give DF1..DF4).
+    pub hidden: usize,
+    /// Width of the observation, action and time embeddings (128).
+    pub embed: usize,
+    /// Values per observation (18).
+    pub obs_dim: usize,
+    /// Observations per input (2: current, then 6 ticks back). The network supports only 2.
+    pub n_obs: usize,
+    /// Action width (6: the feed-forward wrench).
+    pub action_dim: usize,
+    /// Diffusion steps T (50).
+    pub steps: usize,
+    /// First beta of the linear schedule (1e-4).
+    pub beta1: f64,
+    /// Last beta of the linear schedule (0.02 in the released code; the paper's table says 0.01).
+    pub beta2: f64,
+    /// Extra denoising calls at t = 1 with z = 0 after the T steps (8 in the released export).
+    pub extra_steps: usize,
+    /// Whether inputs and outputs are normalised (false in the released code: raw SI units).
+    /// When true the file must hold `norm.obs_mean`, `norm.obs_std`, `norm.action_mean` and
+    /// `norm.action_std`.
+    pub normalise: bool,
+    /// BatchNorm epsilon (1e-5).
+    pub bn_eps: f64,
+    /// Negative slope of the embeddings' LeakyReLU (0.01).
+    pub leaky_slope: f64,
+    /// Divisor of the residual branches of fc2 and fc3 (1.414, not sqrt 2).
+    pub residual_div: f64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self::with_hidden(512)
+    }
+}
+
+impl ModelConfig {
+    /// The released defaults with width `hidden`.
+    pub fn with_hidden(hidden: usize) -> Self {
+        Self {
+            hidden,
+            embed: 128,
+            obs_dim: 18,
+            n_obs: 2,
+            action_dim: 6,
+            steps: 50,
+            beta1: 1e-4,
+            beta2: 0.02,
+            extra_steps: 8,
+            normalise: false,
+            bn_eps: 1e-5,
+            leaky_slope: 0.01,
+            residual_div: 1.414,
+        }
+    }
+
+    /// DF1..DF4 by index 1..4 (N = 128 * 2^(k-1)).
+    pub fn df(k: u32) -> Result<Self, ModelError> {
+        match k {
+            1..=4 => Ok(Self::with_hidden(128 << (k - 1))),
+            _ => Err(ModelError::Config(format!("DF{k} does not exist (DF1..DF4)"))),
+        }
+    }
+
+    /// Input width: `obs_dim * n_obs` (36).
+    pub fn input_width(&self) -> usize {
+        self.obs_dim * self.n_obs
+    }
+
+    /// Input width of fc2, fc3 and fc4: N + action + 1 (t/T).
+    pub fn skip_width(&self) -> usize {
+        self.hidden + self.action_dim + 1
+    }
+
+    /// Network calls per action: T + extra steps.
+    pub fn calls(&self) -> usize {
+        self.steps + self.extra_steps
+    }
+
+    /// Number of Gaussian values one action consumes: the initial y plus z for every step with
+    /// i > 1, i.e. `action_dim * steps`.
+    pub fn noise_len(&self) -> usize {
+        self.action_dim * self.steps
+    }
+
+    /// Checks the values.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |m: String| Err(ModelError::Config(m));
+        if self.hidden == 0 || self.hidden > 1 << 16 {
+            return bad(format!("hidden = {} (must be 1..=65536)", self.hidden));
+        }
+        if self.embed == 0 || self.embed > 1 << 14 {
+            return bad(format!("embed = {} (must be 1..=16384)", self.embed));
+        }
+        if self.obs_dim == 0 || self.obs_dim > 1024 || self.action_dim == 0 || self.action_dim > 1024 {
+            return bad(format!(
+                "obs_dim = {}, action_dim = {} (must be 1..=1024)",
+                self.obs_dim, self.action_dim
+            ));
+        }
+        if self.n_obs != 2 {
+            return bad(format!("n_obs = {} (the network takes exactly 2 observations)", self.n_obs));
+        }
+        if self.steps == 0 || self.steps > 100_000 || self.extra_steps > 100_000 {
+            return bad(format!("steps = {}, extra_steps = {}", self.steps, self.extra_steps));
+        }
+        let ok_beta = |b: f64| b.is_finite() && b > 0.0 && b < 1.0;
+        if !ok_beta(self.beta1) || !ok_beta(self.beta2) {
+            return bad(format!("beta1 = {}, beta2 = {} (must lie in (0, 1))", self.beta1, self.beta2));
+        }
+        // beta[0] = beta1 and beta[i] = beta1 + (beta2 - beta1) (i - 1) / T: all must be in (0, 1).
+        let last = self.beta1 + (self.beta2 - self.beta1) * (self.steps as f64 - 1.0) / self.steps as f64;
+        if !ok_beta(last) {
+            return bad(format!("beta schedule leaves (0, 1): beta[T] = {last}"));
+        }
+        if !(self.bn_eps.is_finite() && self.bn_eps > 0.0) {
+            return bad(format!("bn_eps = {}", self.bn_eps));
+        }
+        if !(self.leaky_slope.is_finite() && self.residual_div.is_finite() && self.residual_div > 0.0) {
+            return bad(format!("leaky_slope = {}, residual_div = {}", self.leaky_slope, self.residual_div));
+        }
+        Ok(())
+    }
+
+    /// Trainable parameters (excluding BatchNorm running statistics).
+    /// Equals 2N^2 + 541N + 53040 at the released sizes.
+    pub fn parameter_count(&self) -> usize {
+        crate::layout::tensor_specs(self).iter().filter(|s| s.trainable).map(|s| s.numel()).sum()
+    }
+
+    /// The closed form 2N^2 + 541N + 53040 of the released architecture (embed 128, 18 x 2, 6).
+    pub fn released_parameter_formula(n: usize) -> usize {
+        2 * n * n + 541 * n + 53040
+    }
+
+    /// Parses JSON.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self, ModelError> {
+        let c: Self = serde_json::from_str(text)
+            .map_err(|e| ModelError::ConfigJson { path: origin.to_string(), reason: e.to_string() })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Renders JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|_| "{}".to_string())
+    }
+}

@@ -1,0 +1,1 @@
+//! Reading the released ONNX graphs (stub until implemented).
