@@ -17,3 +17,11 @@ pub mod robot;
 pub mod spatial;
 
 pub use nalgebra;
+pub mod control_law;
+pub mod diag;
+pub mod executor;
+pub mod script;
+pub mod success;
+pub mod task;
+pub mod timing;
+pub mod tree;

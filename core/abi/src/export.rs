@@ -107,7 +107,11 @@ unsafe extern "C" fn last_error<T>(instance: *mut c_void, buf: *mut u8, cap: usi
     }
 }
 
-unsafe extern "C" fn filter_create<T: ExportFilter>(params: *const u8, len: usize, out: *mut *mut c_void) -> i32 {
+unsafe extern "C" fn filter_create<T: ExportFilter>(
+    params: *const u8,
+    len: usize,
+    out: *mut *mut c_void,
+) -> i32 {
     // SAFETY: forwarded host contract.
     unsafe { create(params, len, out, T::create) }
 }
@@ -124,7 +128,11 @@ unsafe extern "C" fn filter_reset<T: ExportFilter>(instance: *mut c_void, initia
     }
 }
 
-unsafe extern "C" fn filter_step<T: ExportFilter>(instance: *mut c_void, target: *const f64, out: *mut f64) -> i32 {
+unsafe extern "C" fn filter_step<T: ExportFilter>(
+    instance: *mut c_void,
+    target: *const f64,
+    out: *mut f64,
+) -> i32 {
     // SAFETY: the host passes 6 readable and 6 writable values.
     let (target, out) = unsafe { (&*target.cast::<[f64; 6]>(), &mut *out.cast::<[f64; 6]>()) };
     // SAFETY: forwarded host contract.
@@ -136,7 +144,11 @@ unsafe extern "C" fn filter_step<T: ExportFilter>(instance: *mut c_void, target:
     }
 }
 
-unsafe extern "C" fn policy_create<T: ExportPolicy>(params: *const u8, len: usize, out: *mut *mut c_void) -> i32 {
+unsafe extern "C" fn policy_create<T: ExportPolicy>(
+    params: *const u8,
+    len: usize,
+    out: *mut *mut c_void,
+) -> i32 {
     // SAFETY: forwarded host contract.
     unsafe { create(params, len, out, T::create) }
 }
@@ -151,7 +163,11 @@ unsafe extern "C" fn policy_reset<T: ExportPolicy>(instance: *mut c_void, seed: 
     }
 }
 
-unsafe extern "C" fn policy_act<T: ExportPolicy>(instance: *mut c_void, input: *const f32, out: *mut f32) -> i32 {
+unsafe extern "C" fn policy_act<T: ExportPolicy>(
+    instance: *mut c_void,
+    input: *const f32,
+    out: *mut f32,
+) -> i32 {
     // SAFETY: the host passes 36 readable and 6 writable values.
     let (input, out) = unsafe { (&*input.cast::<[f32; 36]>(), &mut *out.cast::<[f32; 6]>()) };
     // SAFETY: forwarded host contract.

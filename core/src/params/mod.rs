@@ -19,8 +19,10 @@ pub enum ParamKind {
     Integer,
     /// true or false.
     Bool,
-    /// A string (a file path, a name).
+    /// A string (a name).
     Text,
+    /// A file path, resolved relative to the file that names it.
+    Path,
 }
 
 /// A parameter's default.
@@ -52,18 +54,36 @@ pub struct ParamSpec {
     pub unit: &'static str,
     /// Default value.
     pub default: ParamDefault,
-    /// Inclusive lower bound of each numeric value.
+    /// Lower bound of each numeric value.
     pub min: f64,
-    /// Inclusive upper bound of each numeric value.
+    /// Upper bound of each numeric value.
     pub max: f64,
+    /// Whether the bounds are exclusive: (min, max) instead of [min, max].
+    pub open: bool,
     /// What it does.
     pub doc: &'static str,
 }
 
 impl ParamSpec {
     /// A real-number parameter.
-    pub const fn scalar(name: &'static str, unit: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> Self {
-        Self { name, kind: ParamKind::Scalar, unit, default: ParamDefault::Scalar(default), min, max, doc }
+    pub const fn scalar(
+        name: &'static str,
+        unit: &'static str,
+        default: f64,
+        min: f64,
+        max: f64,
+        doc: &'static str,
+    ) -> Self {
+        Self {
+            name,
+            kind: ParamKind::Scalar,
+            unit,
+            default: ParamDefault::Scalar(default),
+            min,
+            max,
+            open: false,
+            doc,
+        }
     }
 
     /// A parameter of `N` real numbers.
@@ -75,17 +95,44 @@ impl ParamSpec {
         max: f64,
         doc: &'static str,
     ) -> Self {
-        Self { name, kind: ParamKind::Vector(default.len()), unit, default: ParamDefault::Vector(default), min, max, doc }
+        Self {
+            name,
+            kind: ParamKind::Vector(default.len()),
+            unit,
+            default: ParamDefault::Vector(default),
+            min,
+            max,
+            open: false,
+            doc,
+        }
     }
 
     /// An integer parameter.
     pub const fn integer(name: &'static str, default: i64, min: f64, max: f64, doc: &'static str) -> Self {
-        Self { name, kind: ParamKind::Integer, unit: "1", default: ParamDefault::Integer(default), min, max, doc }
+        Self {
+            name,
+            kind: ParamKind::Integer,
+            unit: "1",
+            default: ParamDefault::Integer(default),
+            min,
+            max,
+            open: false,
+            doc,
+        }
     }
 
     /// A boolean parameter.
     pub const fn flag(name: &'static str, default: bool, doc: &'static str) -> Self {
-        Self { name, kind: ParamKind::Bool, unit: "", default: ParamDefault::Bool(default), min: 0.0, max: 1.0, doc }
+        Self {
+            name,
+            kind: ParamKind::Bool,
+            unit: "",
+            default: ParamDefault::Bool(default),
+            min: 0.0,
+            max: 1.0,
+            open: false,
+            doc,
+        }
     }
 
     /// A text parameter; `default` of `None` makes it required.
@@ -94,7 +141,40 @@ impl ParamSpec {
             Some(t) => ParamDefault::Text(t),
             None => ParamDefault::Required,
         };
-        Self { name, kind: ParamKind::Text, unit: "", default, min: 0.0, max: 0.0, doc }
+        Self { name, kind: ParamKind::Text, unit: "", default, min: 0.0, max: 0.0, open: false, doc }
+    }
+
+    /// The same parameter with exclusive bounds.
+    pub const fn open_range(mut self) -> Self {
+        self.open = true;
+        self
+    }
+
+    /// Whether `x` lies within the bounds.
+    pub fn in_range(&self, x: f64) -> bool {
+        if self.open { x > self.min && x < self.max } else { x >= self.min && x <= self.max }
+    }
+
+    /// The bounds as text: `[0, 1]` or `(0, 2)`.
+    pub fn range_text(&self) -> String {
+        let (l, r) = if self.open { ('(', ')') } else { ('[', ']') };
+        let fmt = |x: f64| {
+            if x == f64::INFINITY {
+                "inf".to_string()
+            } else if x == f64::NEG_INFINITY {
+                "-inf".to_string()
+            } else {
+                format!("{x}")
+            }
+        };
+        format!("{l}{}, {}{r}", fmt(self.min), fmt(self.max))
+    }
+
+    /// A path parameter; `default` of `None` makes it required.
+    pub const fn path(name: &'static str, default: Option<&'static str>, doc: &'static str) -> Self {
+        let mut s = Self::text(name, default, doc);
+        s.kind = ParamKind::Path;
+        s
     }
 
     /// A short rendering of the type, for docs and errors.
@@ -105,6 +185,7 @@ impl ParamSpec {
             ParamKind::Integer => "integer".into(),
             ParamKind::Bool => "bool".into(),
             ParamKind::Text => "string".into(),
+            ParamKind::Path => "path".into(),
         }
     }
 }
@@ -220,3 +301,6 @@ impl Params {
         serde_json::to_string(&self.values).unwrap_or_else(|_| "{}".to_string())
     }
 }
+
+mod yaml;
+pub use yaml::{ExprContext, params_from_yaml};

@@ -9,7 +9,10 @@ use crate::spatial::Wrench;
 use std::ffi::{CStr, c_void};
 use std::path::Path;
 use std::sync::Arc;
-use tacdiff_abi::{API_VERSION, ENTRY_SYMBOL, EntryFn, FilterVTable, PluginDescriptor, PolicyVTable, STATUS_OK, STATUS_PANIC, kind};
+use tacdiff_abi::{
+    API_VERSION, ENTRY_SYMBOL, EntryFn, FilterVTable, PluginDescriptor, PolicyVTable, STATUS_OK,
+    STATUS_PANIC, kind,
+};
 
 /// A loaded plugin library. Instances keep it alive through an `Arc`.
 pub struct ExternalLibrary {
@@ -23,7 +26,6 @@ struct Loaded {
     kind: PluginKind,
     api_version: u32,
     vtable: *const c_void,
-    path: String,
     _lib: libloading::Library,
 }
 
@@ -43,8 +45,9 @@ pub fn load_library(path: &Path) -> Result<ExternalLibrary, PluginError> {
     // SAFETY: loading a library runs its initialisers; that is the trust a user gives a plugin.
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| load_err(e.to_string()))?;
     // SAFETY: the symbol's type is fixed by the ABI.
-    let entry: libloading::Symbol<'_, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }
-        .map_err(|_| load_err("it exports no `tacdiff_plugin_entry` symbol: is it a tacdiff plugin?".into()))?;
+    let entry: libloading::Symbol<'_, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }.map_err(|_| {
+        load_err("it exports no `tacdiff_plugin_entry` symbol: is it a tacdiff plugin?".into())
+    })?;
     // SAFETY: calling the entry point; it returns a pointer to a static descriptor.
     let desc_ptr = unsafe { entry() };
     if desc_ptr.is_null() {
@@ -87,7 +90,6 @@ pub fn load_library(path: &Path) -> Result<ExternalLibrary, PluginError> {
             kind,
             api_version: found,
             vtable: desc.vtable,
-            path: shown,
             _lib: lib,
         }),
     })
@@ -125,7 +127,10 @@ impl ExternalLibrary {
     }
 }
 
-fn read_error(f: unsafe extern "C" fn(*mut c_void, *mut u8, usize) -> usize, instance: *mut c_void) -> String {
+fn read_error(
+    f: unsafe extern "C" fn(*mut c_void, *mut u8, usize) -> usize,
+    instance: *mut c_void,
+) -> String {
     let mut buf = [0u8; 512];
     // SAFETY: buffer of the stated capacity.
     let n = unsafe { f(instance, buf.as_mut_ptr(), buf.len()) };

@@ -30,7 +30,9 @@ pub enum PluginError {
         reason: String,
     },
     /// An external library was built against another ABI version.
-    #[error("plugin {path} was built for tacdiff plugin API version {found}, this tacdiff speaks version {expected}; rebuild it against tacdiff-abi {expected}")]
+    #[error(
+        "plugin {path} was built for tacdiff plugin API version {found}, this tacdiff speaks version {expected}; rebuild it against tacdiff-abi {expected}"
+    )]
     VersionMismatch {
         /// The library path.
         path: String,

@@ -1,0 +1,61 @@
+//! A preallocated per-tick trace of one trial: what the recorder writes to disk and plots draw.
+
+use crate::observation::OBSERVATION_LEN;
+
+/// One control tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceRow {
+    /// Trial time [s].
+    pub time_s: f64,
+    /// The observation o (18 values, reference order).
+    pub observation: [f64; OBSERVATION_LEN],
+    /// The feed-forward wrench actually commanded, F_ff, TCP frame [N, Nm].
+    pub feed_forward: [f64; 6],
+    /// The policy's latest raw output F_df when a policy is the source, else F_ff.
+    pub policy_output: [f64; 6],
+    /// Leaf index of the primitive that wrote the command (-1: the executor held).
+    pub leaf: i32,
+    /// Depth along the nominal hole axis [m].
+    pub depth_m: f64,
+    /// TCP position in the base frame [m].
+    pub position_m: [f64; 3],
+}
+
+/// All rows of a trial. Capacity is reserved before the loop; `push` never reallocates and
+/// drops rows past the capacity (counted in `dropped`).
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    /// The rows.
+    pub rows: Vec<TraceRow>,
+    /// Labels of the tree's leaves, indexed by [`TraceRow::leaf`].
+    pub leaf_labels: Vec<String>,
+    /// Rows that did not fit.
+    pub dropped: u64,
+}
+
+impl Trace {
+    /// A trace with room for `ticks` rows.
+    pub fn with_capacity(ticks: usize) -> Self {
+        Self { rows: Vec::with_capacity(ticks), leaf_labels: Vec::new(), dropped: 0 }
+    }
+
+    /// Adds a row without reallocating.
+    pub fn push(&mut self, row: TraceRow) {
+        if self.rows.len() < self.rows.capacity() {
+            self.rows.push(row);
+        } else {
+            self.dropped += 1;
+        }
+    }
+
+    /// Empties it, keeping its capacity.
+    pub fn clear(&mut self) {
+        self.rows.clear();
+        self.dropped = 0;
+    }
+
+    /// Label of a row's primitive (`hold` when the executor held).
+    pub fn label(&self, row: &TraceRow) -> &str {
+        usize::try_from(row.leaf).ok().and_then(|i| self.leaf_labels.get(i)).map_or("hold", |s| s.as_str())
+    }
+}

@@ -1,0 +1,309 @@
+//! Loading a task: the file, `--set` overrides, every plugin's parameters, the tree. All problems
+//! are collected and reported as `FILE:LINE:COL: message` lines.
+
+use super::spec::TaskSpec;
+use crate::diag::{Diagnostic, Diagnostics, SourceMap, file_error, yaml_error};
+use crate::driver::DriverContext;
+use crate::executor::{Executor, ExecutorConfig, PolicyTiming};
+use crate::params::{ExprContext, Params, params_from_yaml};
+use crate::plugin::{PluginKind, Registry, contain};
+use crate::script::{Condition, ScriptEngine, ScriptLimits, ScriptOrigin, Signals};
+use crate::spatial::Pose;
+use crate::tree::load::relative;
+use crate::tree::{TreeDef, TreeRuntime, load_tree};
+use nalgebra::{Translation3, UnitQuaternion};
+use serde_yaml::Value;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// One `--set key=value` from the command line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    /// Dotted key path (`policy.rate_hz`, `driver.params.noise_n`, `hole.position_m.0`).
+    pub key: String,
+    /// YAML value text.
+    pub value: String,
+}
+
+impl Override {
+    /// Parses `key=value`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() => {
+                Ok(Self { key: k.trim().to_string(), value: v.to_string() })
+            }
+            _ => Err(format!("`{s}`: expected KEY=VALUE, for example `policy.rate_hz=141.8`")),
+        }
+    }
+}
+
+/// A task, checked and ready to build executors from.
+#[derive(Clone)]
+pub struct LoadedTask {
+    /// The task file.
+    pub path: PathBuf,
+    /// Its contents, overrides applied.
+    pub spec: TaskSpec,
+    /// Driver parameters.
+    pub driver_params: Params,
+    /// Filter parameters.
+    pub filter_params: Params,
+    /// Policy parameters, when the task names a policy.
+    pub policy_params: Option<Params>,
+    /// The tree.
+    pub tree: TreeDef,
+    /// The object file, resolved.
+    pub object_file: Option<PathBuf>,
+    /// The nominal hole frame.
+    pub hole: Pose,
+    /// Position of the success condition, when there is one.
+    success_origin: Option<ScriptOrigin>,
+}
+
+fn cli_error(index: usize, message: String) -> Diagnostic {
+    Diagnostic { file: PathBuf::from("<command line>"), line: 1, col: index + 1, message }
+}
+
+fn apply_override(root: &mut Value, o: &Override) -> Result<(), String> {
+    let mut cur = root;
+    let parts: Vec<&str> = o.key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        cur = match cur {
+            Value::Sequence(seq) => {
+                let idx: usize =
+                    part.parse().map_err(|_| format!("`{part}` in `{}` must be a list index", o.key))?;
+                let len = seq.len();
+                seq.get_mut(idx)
+                    .ok_or_else(|| format!("index {idx} in `{}` is past the list's {len} entries", o.key))?
+            }
+            Value::Mapping(m) => {
+                let k = Value::String((*part).to_string());
+                if !m.contains_key(&k) {
+                    m.insert(k.clone(), if last { Value::Null } else { Value::Mapping(Default::default()) });
+                }
+                m.get_mut(&k).ok_or_else(|| format!("cannot set `{}`", o.key))?
+            }
+            Value::Null if !last => {
+                *cur = Value::Mapping(Default::default());
+                match cur {
+                    Value::Mapping(m) => {
+                        m.insert(Value::String((*part).to_string()), Value::Null);
+                        m.get_mut((*part).to_string().as_str())
+                            .ok_or_else(|| format!("cannot set `{}`", o.key))?
+                    }
+                    _ => return Err(format!("cannot set `{}`", o.key)),
+                }
+            }
+            _ => {
+                return Err(format!("`{}`: `{part}` is inside a value that is not a mapping or list", o.key));
+            }
+        };
+    }
+    *cur = serde_yaml::from_str(&o.value).unwrap_or_else(|_| Value::String(o.value.clone()));
+    Ok(())
+}
+
+fn finite_positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+/// Reads and checks a task. External plugin libraries it lists are loaded into `registry`.
+pub fn load_task(
+    path: &Path,
+    overrides: &[Override],
+    registry: &mut Registry,
+) -> Result<LoadedTask, Diagnostics> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| file_error(path, format!("cannot read task file: {e}")))?;
+    let mut spec: TaskSpec = serde_yaml::from_str(&text).map_err(|e| yaml_error(path, &e))?;
+    if !overrides.is_empty() {
+        let mut value: Value = serde_yaml::from_str(&text).map_err(|e| yaml_error(path, &e))?;
+        for (i, o) in overrides.iter().enumerate() {
+            apply_override(&mut value, o)
+                .map_err(|m| cli_error(i, format!("--set {}={}: {m}", o.key, o.value)))?;
+        }
+        spec = serde_yaml::from_value(value).map_err(|e| cli_error(0, format!("after --set: {e}")))?;
+    }
+    let map = Arc::new(SourceMap::new(path, &text));
+    let mut diags = Diagnostics::default();
+
+    for (i, lib) in spec.plugins.iter().enumerate() {
+        let p = relative(path, lib);
+        if let Err(e) = registry.load(&p) {
+            diags.push(map.error(&format!("plugins[{i}]"), e.to_string()));
+        }
+    }
+
+    // Scalars of the task itself.
+    if !finite_positive(spec.time_limit_s) {
+        diags.push(map.error(
+            "time_limit_s",
+            format!("time_limit_s must be a positive number of seconds, got {}", spec.time_limit_s),
+        ));
+    }
+    if !spec.success.depth_m.is_finite() {
+        diags.push(map.error("success.depth_m", "success.depth_m must be a finite depth in metres"));
+    }
+    if spec.success.tolerance.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
+        diags.push(map.error(
+            "success.tolerance",
+            "success.tolerance must be six finite, non-negative values (m x3, rad x3)",
+        ));
+    }
+    if spec.hole.position_m.iter().chain(spec.hole.rpy_rad.iter()).any(|v| !v.is_finite()) {
+        diags.push(map.error("hole", "hole.position_m and hole.rpy_rad must be finite"));
+    }
+    if let Some(r) = spec.policy.as_ref().and_then(|p| p.rate_hz) {
+        if !finite_positive(r) {
+            diags.push(
+                map.error("policy.rate_hz", format!("policy.rate_hz must be a positive rate in Hz, got {r}")),
+            );
+        }
+    }
+
+    let engine = ScriptEngine::new(Arc::new(Signals::default()), ScriptLimits::default());
+    let expr = ExprContext { engine: &engine, vars: Some(&spec.vars) };
+    let mut plugin_params =
+        |kind: PluginKind, name: &str, params: &serde_yaml::Mapping, key: &str| -> Option<Params> {
+            let Some(specs) = registry.params(kind, name) else {
+                let known = registry.names(kind).join(", ");
+                diags.push(map.error(
+                    &format!("{key}.{}", if kind == PluginKind::Policy { "backend" } else { "plugin" }),
+                    format!("unknown {} plugin `{name}`; expected one of: {known}", kind.as_str()),
+                ));
+                return None;
+            };
+            let open = match kind {
+                PluginKind::Filter => registry.filter(name).is_some_and(|f| f.open_params()),
+                PluginKind::Policy => registry.policy(name).is_some_and(|f| f.open_params()),
+                _ => false,
+            };
+            let owner = format!("{} `{name}`", kind.as_str());
+            match params_from_yaml(specs, open, params, &map, &format!("{key}.params"), &owner, &expr) {
+                Ok(p) => Some(p),
+                Err(d) => {
+                    diags.extend(d);
+                    None
+                }
+            }
+        };
+    let driver_params = plugin_params(PluginKind::Driver, &spec.driver.plugin, &spec.driver.params, "driver");
+    let filter_params = plugin_params(PluginKind::Filter, &spec.filter.plugin, &spec.filter.params, "filter");
+    let policy_params = match &spec.policy {
+        Some(p) => plugin_params(PluginKind::Policy, &p.backend, &p.params, "policy").map(Some),
+        None => Some(None),
+    };
+
+    let object_file = spec.object.as_ref().map(|o| relative(path, o));
+    if let Some(o) = &object_file {
+        if !o.is_file() {
+            diags.push(map.error("object", format!("object file {} not found", o.display())));
+        }
+    }
+    let success_origin = spec.success.condition.as_ref().and_then(|src| {
+        let (line, col) = map.position("success.condition");
+        let origin = ScriptOrigin { file: path.to_path_buf(), line, col: col + "condition: ".len() };
+        match Condition::compile(&engine, src, origin.clone()) {
+            Ok(_) => Some(origin),
+            Err(e) => {
+                diags.push(Diagnostic { file: e.file, line: e.line, col: e.col, message: e.message });
+                None
+            }
+        }
+    });
+
+    let tree_file = relative(path, &spec.tree);
+    let tree = if tree_file.is_file() {
+        match load_tree(&tree_file, registry, &expr) {
+            Ok(def) => {
+                // Instantiate once so that primitive-level checks run now, not mid-trial.
+                if let Err(d) = TreeRuntime::build(def.clone(), registry, &engine) {
+                    diags.extend(d);
+                }
+                Some(def)
+            }
+            Err(d) => {
+                diags.extend(d);
+                None
+            }
+        }
+    } else {
+        diags.push(map.error("tree", format!("tree file {} not found", tree_file.display())));
+        None
+    };
+    diags.into_result()?;
+    let (Some(driver_params), Some(filter_params), Some(policy_params), Some(tree)) =
+        (driver_params, filter_params, policy_params, tree)
+    else {
+        return Err(file_error(path, "task could not be loaded").into());
+    };
+    let [r, p, y] = spec.hole.rpy_rad;
+    let hole = Pose::from_parts(
+        Translation3::from(nalgebra::Vector3::from(spec.hole.position_m)),
+        UnitQuaternion::from_euler_angles(r, p, y),
+    );
+    Ok(LoadedTask {
+        path: path.to_path_buf(),
+        spec,
+        driver_params,
+        filter_params,
+        policy_params,
+        tree,
+        object_file,
+        hole,
+        success_origin,
+    })
+}
+
+impl LoadedTask {
+    /// Builds an executor with fresh plugin instances (one per parallel worker).
+    pub fn build_executor(&self, registry: &Registry, record_trace: bool) -> Result<Executor, Diagnostics> {
+        let at = |key: &str, msg: String| -> Diagnostics {
+            let text = std::fs::read_to_string(&self.path).unwrap_or_default();
+            SourceMap::new(&self.path, &text).error(key, msg).into()
+        };
+        let signals = Arc::new(Signals::default());
+        let engine = ScriptEngine::new(signals.clone(), ScriptLimits::default());
+        let tree = TreeRuntime::build(self.tree.clone(), registry, &engine)?;
+        let ctx =
+            DriverContext { object_file: self.object_file.clone(), hole: self.hole, seed: self.spec.seed };
+        let driver_factory = registry
+            .driver(&self.spec.driver.plugin)
+            .ok_or_else(|| at("driver.plugin", "unknown driver".into()))?;
+        let driver = contain(|| driver_factory.create(&self.driver_params, &ctx))
+            .map_err(|e| at("driver", format!("driver `{}`: {e}", self.spec.driver.plugin)))?;
+        let filter_factory = registry
+            .filter(&self.spec.filter.plugin)
+            .ok_or_else(|| at("filter.plugin", "unknown filter".into()))?;
+        let filter = contain(|| filter_factory.create(&self.filter_params))
+            .map_err(|e| at("filter", format!("filter `{}`: {e}", self.spec.filter.plugin)))?;
+        let (policy, timing) = match (&self.spec.policy, &self.policy_params) {
+            (Some(p), Some(params)) => {
+                let f = registry
+                    .policy(&p.backend)
+                    .ok_or_else(|| at("policy.backend", "unknown policy".into()))?;
+                let pol = contain(|| f.create(params))
+                    .map_err(|e| at("policy", format!("policy `{}`: {e}", p.backend)))?;
+                (Some(pol), p.rate_hz.map_or(PolicyTiming::Measured, PolicyTiming::RateHz))
+            }
+            _ => (None, PolicyTiming::Measured),
+        };
+        let success_condition = match (&self.spec.success.condition, &self.success_origin) {
+            (Some(src), Some(origin)) => Some(
+                Condition::compile(&engine, src, origin.clone())
+                    .map_err(|e| at("success.condition", e.message))?,
+            ),
+            _ => None,
+        };
+        let config = ExecutorConfig {
+            time_limit_s: self.spec.time_limit_s,
+            hole: self.hole,
+            success: self.spec.success.clone(),
+            policy_timing: timing,
+            record_trace,
+            budget_ns: 1_000_000,
+        };
+        Ok(Executor::new(driver, tree, filter, policy, success_condition, signals, config))
+    }
+}

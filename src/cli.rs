@@ -1,0 +1,86 @@
+//! Command-line interface.
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Force-domain robot skills: behaviour trees, diffusion policies and a 1 kHz impedance executor.
+///
+/// A task file (YAML) names a robot driver, an object and hole, a behaviour tree, a policy and a
+/// filter. `tacdiff run` executes it on the shared 1 kHz Cartesian impedance executor, in
+/// simulation (virtual time) or on a real robot (real time).
+#[derive(Debug, Parser)]
+#[command(name = "tacdiff", version, propagate_version = true)]
+pub struct Cli {
+    /// More logging (-v: info). RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Check task and tree files without running anything. Errors print as FILE:LINE:COL: message;
+    /// exit status 2 when any file is invalid.
+    Validate {
+        /// Task or tree files (a tree file has a `root:` key).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Run a task's trials and print a summary.
+    ///
+    /// Trial k uses seed S + k. Examples:
+    ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 20
+    ///   tacdiff run task.yaml --set policy.rate_hz=141.8 --set filter.plugin=hold --json
+    Run {
+        /// The task file.
+        task: PathBuf,
+        /// Number of trials (default: the task's `trials`).
+        #[arg(long)]
+        trials: Option<u32>,
+        /// Base seed (default: the task's `seed`).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override a task field: KEY=VALUE with a dotted key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Parallel workers, each with its own driver (simulation only).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Write a per-tick CSV trace of each trial into this folder.
+        #[arg(long, value_name = "DIR")]
+        trace: Option<PathBuf>,
+        /// Print a JSON summary instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the plugins: built-in and those found on TACDIFF_PLUGIN_PATH.
+    Plugins {
+        /// As JSON: a list of {name, kind, api_version, source}.
+        #[arg(long)]
+        json: bool,
+        /// Also load these plugin libraries.
+        #[arg(long = "load", value_name = "LIB")]
+        load: Vec<PathBuf>,
+    },
+    /// Show a task's tree.
+    Tree {
+        /// The task (or tree) file.
+        file: PathBuf,
+        /// As Graphviz DOT (pipe into `dot -Tpng`).
+        #[arg(long)]
+        dot: bool,
+    },
+    /// Reference of every primitive's parameters (units, defaults, ranges) and of the task and tree
+    /// schema, generated from the code.
+    Primitives {
+        /// As JSON.
+        #[arg(long)]
+        json: bool,
+        /// As Markdown (what doc/reference.md holds).
+        #[arg(long)]
+        markdown: bool,
+    },
+}

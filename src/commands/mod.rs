@@ -1,0 +1,35 @@
+//! One module per subcommand.
+
+mod plugins;
+mod reference;
+mod run;
+mod tree;
+mod validate;
+
+use crate::cli::Command;
+use std::process::ExitCode;
+use tacdiff_core::diag::Diagnostics;
+
+/// Exit status for invalid input files.
+pub const EXIT_INVALID: u8 = 2;
+
+/// Prints diagnostics one per line and returns the invalid-input status.
+pub fn report(d: &Diagnostics) -> ExitCode {
+    for line in &d.0 {
+        eprintln!("{line}");
+    }
+    ExitCode::from(EXIT_INVALID)
+}
+
+/// Runs a subcommand.
+pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
+    match cmd {
+        Command::Validate { files } => Ok(validate::run(&files)),
+        Command::Run { task, trials, seed, set, jobs, trace, json } => {
+            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json })
+        }
+        Command::Plugins { json, load } => plugins::run(json, &load),
+        Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
+        Command::Primitives { json, markdown } => reference::run(json, markdown),
+    }
+}

@@ -1,0 +1,276 @@
+//! `tacdiff run`.
+
+use super::report;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+use tacdiff_core::executor::{EndReason, Trace, TrialOutcome};
+use tacdiff_core::task::{LoadedTask, Override, load_task};
+use tacdiff_core::timing::TickTimer;
+
+pub struct RunArgs {
+    pub task: PathBuf,
+    pub trials: Option<u32>,
+    pub seed: Option<u64>,
+    pub set: Vec<String>,
+    pub jobs: usize,
+    pub trace: Option<PathBuf>,
+    pub json: bool,
+}
+
+fn reason_text(r: &EndReason) -> String {
+    match r {
+        EndReason::Success => "success".into(),
+        EndReason::TimeLimit => "time limit".into(),
+        EndReason::TreeFailed => "tree failed".into(),
+        EndReason::TreeEndedShort => "tree ended short of the goal".into(),
+        EndReason::Error(m) => format!("error: {m}"),
+    }
+}
+
+fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf> {
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join(format!("trace-seed-{seed}.csv"));
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
+    let names = [
+        "f_ext_x",
+        "f_ext_y",
+        "f_ext_z",
+        "tau_ext_x",
+        "tau_ext_y",
+        "tau_ext_z",
+        "f_in_x",
+        "f_in_y",
+        "f_in_z",
+        "tau_in_x",
+        "tau_in_y",
+        "tau_in_z",
+        "v_x",
+        "v_y",
+        "v_z",
+        "omega_x",
+        "omega_y",
+        "omega_z",
+    ];
+    write!(f, "time_s")?;
+    for n in names {
+        write!(f, ",{n}")?;
+    }
+    for n in [
+        "ff_fx", "ff_fy", "ff_fz", "ff_tx", "ff_ty", "ff_tz", "df_fx", "df_fy", "df_fz", "df_tx", "df_ty",
+        "df_tz",
+    ] {
+        write!(f, ",{n}")?;
+    }
+    writeln!(f, ",depth_m,x_m,y_m,z_m,primitive")?;
+    for r in &trace.rows {
+        write!(f, "{:.4}", r.time_s)?;
+        for v in r.observation.iter().chain(r.feed_forward.iter()).chain(r.policy_output.iter()) {
+            write!(f, ",{v:.6e}")?;
+        }
+        writeln!(
+            f,
+            ",{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            r.depth_m,
+            r.position_m[0],
+            r.position_m[1],
+            r.position_m[2],
+            trace.label(r)
+        )?;
+    }
+    Ok(path)
+}
+
+struct Collected {
+    outcomes: Vec<TrialOutcome>,
+    errors: Vec<String>,
+}
+
+fn run_trials(
+    task: &LoadedTask,
+    seeds: &[u64],
+    jobs: usize,
+    trace_dir: Option<&Path>,
+    bar: &ProgressBar,
+) -> Result<Collected, String> {
+    let registry_for = || crate::registry::registry().0;
+    let next = AtomicUsize::new(0);
+    let collected = Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new() });
+    let successes = AtomicUsize::new(0);
+    let worker = || -> Result<(), String> {
+        let mut registry = registry_for();
+        for lib in &task.spec.plugins {
+            let _ = registry.load(&tacdiff_core::tree::load::relative(&task.path, lib));
+        }
+        let mut exec = task.build_executor(&registry, trace_dir.is_some()).map_err(|d| d.to_string())?;
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(&seed) = seeds.get(i) else { return Ok(()) };
+            match exec.run_trial(seed) {
+                Ok(o) => {
+                    if let Some(dir) = trace_dir {
+                        if let Err(e) = write_trace(dir, seed, exec.trace()) {
+                            lock(&collected).errors.push(format!("trace of seed {seed}: {e}"));
+                        }
+                    }
+                    if o.success {
+                        successes.fetch_add(1, Ordering::Relaxed);
+                    }
+                    lock(&collected).outcomes.push(o);
+                }
+                Err(e) => lock(&collected).errors.push(format!("seed {seed}: {e}")),
+            }
+            bar.inc(1);
+            let done = bar.position().max(1);
+            bar.set_message(format!(
+                "{:.0} % success",
+                100.0 * successes.load(Ordering::Relaxed) as f64 / done as f64
+            ));
+        }
+    };
+    let results: Vec<Result<(), String>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..jobs.max(1)).map(|_| s.spawn(worker)).collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("a worker panicked".into()))).collect()
+    });
+    for r in results {
+        r?;
+    }
+    let mut c = collected.into_inner().unwrap_or_else(|p| p.into_inner());
+    c.outcomes.sort_by_key(|o| o.seed);
+    Ok(c)
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+pub fn run(args: RunArgs) -> Result<ExitCode, String> {
+    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
+    let (mut registry, errors) = crate::registry::registry();
+    for e in errors {
+        tracing::warn!("{e}");
+    }
+    let task = match load_task(&args.task, &overrides, &mut registry) {
+        Ok(t) => t,
+        Err(d) => return Ok(report(&d)),
+    };
+    let trials = args.trials.unwrap_or(task.spec.trials).max(1);
+    let base = args.seed.unwrap_or(task.spec.seed);
+    let seeds: Vec<u64> = (0..trials as u64).map(|k| base + k).collect();
+    let trace_dir = args.trace.clone().or_else(|| {
+        task.spec.record.trace.then(|| {
+            task.spec.record.out.as_ref().map_or_else(
+                || PathBuf::from("out/traces"),
+                |o| tacdiff_core::tree::load::relative(&task.path, o),
+            )
+        })
+    });
+    let bar = ProgressBar::new(trials as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} trials {pos}/{len} [{elapsed_precise}] {wide_bar} {per_sec} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    // Only draw for runs long enough to be worth watching.
+    bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    let started = Instant::now();
+    let show = std::thread::scope(|s| {
+        let b = bar.clone();
+        let watcher = s.spawn(move || {
+            std::thread::sleep(Duration::from_secs(1));
+            if !b.is_finished() {
+                b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+        });
+        let r = run_trials(&task, &seeds, args.jobs, trace_dir.as_deref(), &bar);
+        bar.finish_and_clear();
+        let _ = watcher.join();
+        r
+    });
+    let collected = show?;
+    let wall = started.elapsed().as_secs_f64();
+    summarise(&task, &collected, wall, args.json, trace_dir.as_deref())
+}
+
+fn summarise(
+    task: &LoadedTask,
+    c: &Collected,
+    wall_s: f64,
+    json: bool,
+    trace_dir: Option<&Path>,
+) -> Result<ExitCode, String> {
+    let n = c.outcomes.len();
+    let ok: Vec<&TrialOutcome> = c.outcomes.iter().filter(|o| o.success).collect();
+    let rate = if n == 0 { 0.0 } else { ok.len() as f64 / n as f64 };
+    let mean_time =
+        if ok.is_empty() { f64::NAN } else { ok.iter().map(|o| o.time_s).sum::<f64>() / ok.len() as f64 };
+    let mut timer = TickTimer::new(1_000_000);
+    for o in &c.outcomes {
+        timer.merge(&o.timer);
+    }
+    let sim_s: f64 = c.outcomes.iter().map(|o| o.time_s).sum();
+    let name = task.spec.name.clone().unwrap_or_else(|| task.path.display().to_string());
+    if json {
+        let results: Vec<_> = c
+            .outcomes
+            .iter()
+            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences}))
+            .collect();
+        let v = serde_json::json!({
+            "task": name,
+            "trials": n,
+            "successes": ok.len(),
+            "success_rate": rate,
+            "mean_time_s": if mean_time.is_finite() { serde_json::json!(mean_time) } else { serde_json::Value::Null },
+            "efficiency": if mean_time.is_finite() { serde_json::json!(rate / mean_time) } else { serde_json::Value::Null },
+            "wall_s": wall_s,
+            "real_time_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+            "tick_compute_ns": {"median": timer.quantile_ns(0.5), "p99": timer.quantile_ns(0.99), "max": timer.max_ns(), "overruns": timer.overruns(), "ticks": timer.count()},
+            "errors": c.errors,
+            "results": results,
+        });
+        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+    } else {
+        println!("task {name}: {} / {n} succeeded ({:.1} %)", ok.len(), 100.0 * rate);
+        if mean_time.is_finite() {
+            println!(
+                "mean time of successful trials {mean_time:.3} s, efficiency {:.3} /s",
+                rate / mean_time
+            );
+        }
+        for o in &c.outcomes {
+            println!(
+                "  seed {:>6}  {:<8} {:>7.3} s  depth {:>7.2} mm  {}",
+                o.seed,
+                if o.success { "success" } else { "failure" },
+                o.time_s,
+                o.depth_m * 1e3,
+                reason_text(&o.reason)
+            );
+        }
+        println!(
+            "tick compute (driver excluded): median {} ns, p99 {} ns, max {} ns, {} overruns of 1 ms in {} ticks",
+            timer.quantile_ns(0.5),
+            timer.quantile_ns(0.99),
+            timer.max_ns(),
+            timer.overruns(),
+            timer.count()
+        );
+        println!(
+            "wall {wall_s:.2} s for {sim_s:.2} s of robot time ({:.1}x real time)",
+            if wall_s > 0.0 { sim_s / wall_s } else { 0.0 }
+        );
+        if let Some(d) = trace_dir {
+            println!("traces in {}", d.display());
+        }
+        for e in &c.errors {
+            eprintln!("error: {e}");
+        }
+    }
+    Ok(if c.errors.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}

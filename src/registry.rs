@@ -1,0 +1,17 @@
+//! Wires the built-in plugins into a registry: the only place that knows them all.
+
+use std::sync::Arc;
+use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
+
+/// Every built-in plugin, plus those found on `TACDIFF_PLUGIN_PATH`.
+pub fn registry() -> (Registry, Vec<PluginError>) {
+    let mut r = Registry::new();
+    r.add_filter(Arc::new(tacdiff_filter_ds::DynamicSystemFilterFactory), PluginSource::BuiltIn);
+    r.add_filter(Arc::new(tacdiff_filter_hold::HoldFilterFactory), PluginSource::BuiltIn);
+    r.add_driver(Arc::new(tacdiff_driver_point_mass::PointMassFactory), PluginSource::BuiltIn);
+    for f in tacdiff_skills::factories() {
+        r.add_primitive(f, PluginSource::BuiltIn);
+    }
+    let errors = r.discover();
+    (r, errors)
+}
