@@ -92,10 +92,21 @@ impl ScriptOrigin {
 
     /// Turns a Rhai runtime error into a script error at its position.
     pub fn eval_error(&self, err: &EvalAltResult) -> ScriptError {
+        // Errors inside script functions come wrapped once per call level, positioned at the
+        // call site; the innermost one knows where it happened.
+        let mut err = err;
+        let mut inside = None;
+        while let EvalAltResult::ErrorInFunctionCall(name, _, inner, _) = err {
+            inside.get_or_insert_with(|| name.clone());
+            err = inner;
+        }
         let mut msg = err.to_string();
         // Rhai appends " (line L, position P)"; the prefix already carries it.
         if let Some(i) = msg.rfind(" (line ") {
             msg.truncate(i);
+        }
+        if let Some(f) = inside {
+            msg = format!("in fn {f}: {msg}");
         }
         self.error(err.position(), msg)
     }
@@ -152,3 +163,6 @@ impl ScriptEngine {
         self.engine.eval_ast_with_scope::<rhai::Dynamic>(&mut scope, &ast).map_err(|e| origin.eval_error(&e))
     }
 }
+
+#[cfg(test)]
+mod tests;

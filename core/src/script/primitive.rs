@@ -37,6 +37,9 @@ pub struct ScriptPrimitive {
     origin: ScriptOrigin,
     params: Map,
     has_start: bool,
+    /// Lines of `fn start` and `fn tick`, for errors Rhai reports without a position (the
+    /// operation limit is reported at the call from Rust).
+    fn_lines: [usize; 2],
     started_s: f64,
     start_pose: Pose,
 }
@@ -55,8 +58,12 @@ impl ScriptPrimitive {
         if !has("tick") {
             return Err(origin.error(rhai::Position::NONE, "script defines no `fn tick(p)`"));
         }
+        let line_of = |name: &str| {
+            text.lines().position(|l| l.trim_start().starts_with(&format!("fn {name}("))).map_or(1, |i| i + 1)
+        };
         Ok(Self {
             engine: engine.clone(),
+            fn_lines: [line_of("start"), line_of("tick")],
             has_start: has("start"),
             ast,
             origin,
@@ -70,10 +77,23 @@ impl ScriptPrimitive {
         let mut p = self.params.clone();
         p.insert("elapsed".into(), Dynamic::from_float(elapsed));
         let mut scope = Scope::new();
-        self.engine
-            .engine()
-            .call_fn::<Dynamic>(&mut scope, &self.ast, name, (p,))
-            .map_err(|e| self.origin.eval_error(&e))
+        self.engine.engine().call_fn::<Dynamic>(&mut scope, &self.ast, name, (p,)).map_err(|e| {
+            let mut err = self.origin.eval_error(&e);
+            if !err.message.starts_with("in fn ") {
+                err.message = format!("in fn {name}: {}", err.message);
+            }
+            if e.position().is_none() && err.line == 1 && err.col == 1 {
+                err.line = self.fn_lines[usize::from(name == "tick")];
+            }
+            if matches!(*e, rhai::EvalAltResult::ErrorTooManyOperations(_)) {
+                err.message = format!(
+                    "{} (the limit is {} per call: a runaway loop?)",
+                    err.message,
+                    self.engine.engine().max_operations()
+                );
+            }
+            err
+        })
     }
 
     fn numbers(&self, v: &Dynamic, key: &str, lens: &[usize]) -> Result<Vec<f64>, ScriptError> {

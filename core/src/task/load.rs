@@ -118,7 +118,9 @@ pub fn load_task(
         std::fs::read_to_string(path).map_err(|e| file_error(path, format!("cannot read task file: {e}")))?;
     let mut spec: TaskSpec = serde_yaml::from_str(&text).map_err(|e| yaml_error(path, &e))?;
     if !overrides.is_empty() {
-        let mut value: Value = serde_yaml::from_str(&text).map_err(|e| yaml_error(path, &e))?;
+        // Start from the parsed task, defaults filled in, so `--set filter.params.alpha=0.5` works
+        // on a task that names no filter.
+        let mut value: Value = serde_yaml::to_value(&spec).map_err(|e| file_error(path, e.to_string()))?;
         for (i, o) in overrides.iter().enumerate() {
             apply_override(&mut value, o)
                 .map_err(|m| cli_error(i, format!("--set {}={}: {m}", o.key, o.value)))?;

@@ -8,3 +8,6 @@ pub mod spec;
 
 pub use load::{NodeDef, NodeKind, TreeDef, load_tree};
 pub use runtime::{TreeRuntime, TreeTick};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,164 @@
+//! The `tacdiff` binary end to end: the bad-input corpus, shipped files, run summaries, overrides,
+//! graphs, and the generated reference.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tacdiff(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("TACDIFF_PLUGIN_PATH")
+        .output()
+        .expect("tacdiff runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn every_bad_input_file_gets_its_expected_error_line() {
+    let dir = "tests/bad-input";
+    let mut files: Vec<PathBuf> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir))
+        .expect("corpus folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let n = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            (n.starts_with("task-") || n.starts_with("tree-")) && n.ends_with(".yaml")
+        })
+        .collect();
+    files.sort();
+    assert!(files.len() >= 30, "only {} bad-input files", files.len());
+    let mut failures = Vec::new();
+    for f in &files {
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let rel = format!("{dir}/{name}");
+        let content = std::fs::read_to_string(f).expect("read corpus file");
+        let expected = content
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect: "))
+            .unwrap_or_else(|| panic!("{rel}: first line must be `# expect: ...`"))
+            .replace("{dir}", dir);
+        let out = tacdiff(&["validate", &rel]);
+        let stderr = text(&out.stderr);
+        let first = stderr.lines().next().unwrap_or_default();
+        if out.status.code() != Some(2) || !first.starts_with(&expected) || stderr.contains("panicked") {
+            failures.push(format!("{rel}\n  expected: {expected}\n  got ({:?}): {first}", out.status.code()));
+        }
+    }
+    assert!(failures.is_empty(), "{} of {} files:\n{}", failures.len(), files.len(), failures.join("\n"));
+}
+
+#[test]
+fn shipped_trees_and_tasks_validate() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["trees", "trees/tasks"] {
+        for e in std::fs::read_dir(root.join(dir)).expect("folder").flatten() {
+            let p = e.path();
+            if p.extension().and_then(|x| x.to_str()) == Some("yaml") {
+                files.push(p.strip_prefix(root).expect("relative").display().to_string());
+            }
+        }
+    }
+    files.sort();
+    let args: Vec<&str> = std::iter::once("validate").chain(files.iter().map(String::as_str)).collect();
+    let out = tacdiff(&args);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+}
+
+#[test]
+fn run_prints_a_json_summary() {
+    let out =
+        tacdiff(&["run", "trees/tasks/point-mass-expert.yaml", "--trials", "3", "--seed", "10", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["trials"], 3);
+    assert_eq!(v["successes"], 3);
+    assert_eq!(v["success_rate"], 1.0);
+    assert!(v["mean_time_s"].as_f64().is_some_and(|t| t > 0.1 && t < 10.0));
+    let seeds: Vec<u64> =
+        v["results"].as_array().expect("results").iter().filter_map(|r| r["seed"].as_u64()).collect();
+    assert_eq!(seeds, [10, 11, 12]);
+}
+
+#[test]
+fn set_overrides_task_fields() {
+    // 50 ms is too short to approach and insert: every trial must end at the time limit.
+    let out = tacdiff(&[
+        "run",
+        "trees/tasks/point-mass-expert.yaml",
+        "--trials",
+        "2",
+        "--set",
+        "time_limit_s=0.05",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["successes"], 0);
+    assert_eq!(v["results"][0]["reason"]["kind"], "time_limit");
+    assert!((v["results"][0]["time_s"].as_f64().unwrap_or(0.0) - 0.05).abs() < 1e-9);
+}
+
+#[test]
+fn a_bad_override_is_a_located_error() {
+    let out = tacdiff(&["run", "trees/tasks/point-mass-expert.yaml", "--set", "filter.params.alpha=7"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("alpha"), "{}", text(&out.stderr));
+    let out = tacdiff(&["run", "trees/tasks/point-mass-expert.yaml", "--set", "hole.position_m.9=1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).starts_with("<command line>:1:1: --set hole.position_m.9=1"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn tree_draws_graphviz() {
+    let out = tacdiff(&["tree", "trees/tasks/point-mass-expert.yaml", "--dot"]);
+    assert!(out.status.success());
+    let dot = text(&out.stdout);
+    assert!(dot.starts_with("digraph"));
+    for label in ["approach", "contact", "push_insert", "wiggle", "timeout 2 s"] {
+        assert!(dot.contains(label), "{label} missing from\n{dot}");
+    }
+}
+
+#[test]
+fn plugins_json_lists_name_kind_version_source() {
+    let out = tacdiff(&["plugins", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let rows = v.as_array().expect("list");
+    let ds = rows.iter().find(|r| r["name"] == "ds").expect("ds listed");
+    assert_eq!(ds["kind"], "filter");
+    assert_eq!(ds["api_version"], 1);
+    assert_eq!(ds["source"], "built-in");
+    for kind in ["filter", "driver", "primitive"] {
+        assert!(rows.iter().any(|r| r["kind"] == kind), "no {kind}");
+    }
+}
+
+#[test]
+fn the_reference_in_doc_is_what_the_code_generates() {
+    let out = tacdiff(&["primitives", "--markdown"]);
+    assert!(out.status.success());
+    let generated = text(&out.stdout);
+    let committed = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("doc/reference.md"))
+        .unwrap_or_default();
+    assert!(
+        generated == committed,
+        "doc/reference.md is stale: regenerate it with `cargo run -- primitives --markdown > doc/reference.md`"
+    );
+}
+
+#[test]
+fn validate_reports_a_missing_file() {
+    let out = tacdiff(&["validate", "no/such/task.yaml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(text(&out.stderr).trim(), "no/such/task.yaml:1:1: no such file");
+}
