@@ -1,0 +1,210 @@
+//! The native sampler against the reference sampler of tacdiff-diffusion-model.
+
+use tacdiff_core::params::{ParamValue, Params};
+use tacdiff_core::policy::{Policy, PolicyFactory};
+use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
+use tacdiff_diffusion_model::{Model, ModelConfig, Schedule};
+use tacdiff_policy_native::{Isa, NativeFactory, NativeOptions, NativePolicy, Precision};
+
+fn obs(k: u64) -> Vec<f32> {
+    // Raw-unit-like magnitudes: forces of a few N, torques ~0.5 Nm, velocities ~1 cm/s.
+    let scale =
+        [5.0, 5.0, 8.0, 0.5, 0.5, 0.2, 5.0, 5.0, 8.0, 0.5, 0.5, 0.2, 0.01, 0.01, 0.01, 0.05, 0.05, 0.05];
+    (0..36).map(|i| (((i as u64 * 7 + k * 13) as f32) * 0.61).sin() * scale[i % 18]).collect()
+}
+
+fn rel_err(a: &[f32], r: &[f32]) -> f32 {
+    let m = r.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+    a.iter().zip(r).fold(0.0f32, |e, (x, y)| e.max((x - y).abs())) / m
+}
+
+/// Worst relative error over a few observations and noises.
+fn worst(m: &Model, opts: NativeOptions, cases: u64) -> f32 {
+    let s = Schedule::new(&m.config);
+    let mut p = NativePolicy::from_model(m, opts).expect("native");
+    let mut noise = vec![0.0; m.config.noise_len()];
+    let mut w = 0.0f32;
+    for k in 0..cases {
+        fill_standard_normal(&mut noise_rng(100 + k), &mut noise);
+        let o = obs(k);
+        let r = m.sample(&s, &o, &noise, None).expect("reference");
+        let a = p.act_with_noise(&o, &noise).expect("native").to_vec();
+        w = w.max(rel_err(&a, &r));
+    }
+    w
+}
+
+#[test]
+fn f32_matches_the_reference_on_every_isa_and_thread_count() {
+    for n in [128, 256, 512] {
+        let m = Model::random(&ModelConfig::with_hidden(n), n as u64).expect("model");
+        for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512, Isa::Avx512Bf16] {
+            if !isa.available() {
+                eprintln!("skipping {isa:?}: not available on this CPU");
+                continue;
+            }
+            for threads in [1, 2] {
+                let opts = NativeOptions { threads, isa: Some(isa), ..NativeOptions::default() };
+                let e = worst(&m, opts, 4);
+                eprintln!("N = {n} {isa:?} {threads}T f32: max rel err {e:.2e}");
+                assert!(e < 1e-4, "N = {n} {isa:?} {threads} threads: {e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bf16_stays_close_to_the_reference() {
+    for n in [128, 512] {
+        let m = Model::random(&ModelConfig::with_hidden(n), 7 + n as u64).expect("model");
+        for threads in [1, 2] {
+            let opts = NativeOptions { threads, precision: Precision::Bf16, ..NativeOptions::default() };
+            let e = worst(&m, opts, 4);
+            eprintln!("N = {n} {threads}T bf16: max rel err {e:.2e}");
+            assert!(e < 3e-2, "bf16 N = {n}: {e}");
+        }
+    }
+}
+
+#[test]
+fn normalisation_and_odd_sizes_match_the_reference() {
+    let c = ModelConfig {
+        hidden: 100,
+        embed: 40,
+        normalise: true,
+        extra_steps: 3,
+        steps: 20,
+        ..ModelConfig::default()
+    };
+    let m = Model::random(&c, 3).expect("model");
+    for threads in [1, 2] {
+        let e = worst(&m, NativeOptions { threads, ..NativeOptions::default() }, 3);
+        assert!(e < 1e-4, "{threads}: {e}");
+    }
+}
+
+#[test]
+fn trace_records_every_call() {
+    let m = Model::random(&ModelConfig::with_hidden(128), 21).expect("model");
+    let s = Schedule::new(&m.config);
+    let mut noise = vec![0.0; m.config.noise_len()];
+    fill_standard_normal(&mut noise_rng(5), &mut noise);
+    let o = obs(1);
+    let mut rt = Vec::new();
+    let r = m.sample(&s, &o, &noise, Some(&mut rt)).expect("reference");
+    for threads in [1, 2] {
+        let mut p =
+            NativePolicy::from_model(&m, NativeOptions { threads, trace: true, ..NativeOptions::default() })
+                .expect("native");
+        let a = p.act_with_noise(&o, &noise).expect("act").to_vec();
+        let tr: Vec<Vec<f32>> = p.trace().expect("trace on").map(|t| t.to_vec()).collect();
+        assert_eq!(tr.len(), 58);
+        assert_eq!(tr[57], a);
+        for (x, y) in tr.iter().zip(&rt) {
+            assert!(rel_err(x, y) < 1e-4);
+        }
+        assert!(rel_err(&a, &r) < 1e-4);
+    }
+    let mut p = NativePolicy::from_model(&m, NativeOptions::default()).expect("native");
+    p.act_with_noise(&o, &noise).expect("act");
+    assert!(p.trace().is_none());
+}
+
+#[test]
+fn seeds_reproduce_and_threads_agree() {
+    let m = Model::random(&ModelConfig::with_hidden(256), 2).expect("model");
+    let mut one =
+        NativePolicy::from_model(&m, NativeOptions { seed: 9, ..NativeOptions::default() }).expect("1");
+    let mut two =
+        NativePolicy::from_model(&m, NativeOptions { seed: 9, threads: 2, ..NativeOptions::default() })
+            .expect("2");
+    let x: [f32; 36] = obs(3).try_into().expect("36");
+    let a1: Vec<_> = (0..5).map(|_| one.act(&x).expect("act")).collect();
+    let a2: Vec<_> = (0..5).map(|_| two.act(&x).expect("act")).collect();
+    for (p, q) in a1.iter().zip(&a2) {
+        assert!(rel_err(p, q) < 1e-5);
+    }
+    assert_ne!(a1[0], a1[1], "fresh noise per action");
+    one.reset(9);
+    assert_eq!(one.act(&x).expect("act"), a1[0]);
+}
+
+#[test]
+fn bad_inputs_are_errors_not_panics() {
+    let m = Model::random(&ModelConfig::with_hidden(128), 4).expect("model");
+    for threads in [1, 2] {
+        let mut p = NativePolicy::from_model(&m, NativeOptions { threads, ..NativeOptions::default() })
+            .expect("native");
+        let mut x = [0.5f32; 36];
+        x[12] = f32::NAN;
+        let e = p.act(&x).expect_err("NaN");
+        assert!(e.to_string().contains("not finite"), "{e}");
+        x[12] = f32::INFINITY;
+        assert!(p.act(&x).is_err());
+        assert!(p.act_slice(&[0.0; 30]).is_err());
+        assert!(p.act_with_noise(&[0.0; 36], &[0.0; 5]).is_err());
+        // Still usable afterwards.
+        assert!(p.act(&[0.5; 36]).is_ok());
+    }
+    assert!(NativePolicy::from_model(&m, NativeOptions { threads: 3, ..NativeOptions::default() }).is_err());
+}
+
+fn params(model: &str, extra: &[(&str, ParamValue)]) -> Params {
+    let f = NativeFactory;
+    let mut p = Params::defaults(f.params());
+    p.set("model", ParamValue::Text(model.to_string()));
+    for (k, v) in extra {
+        p.set(k, v.clone());
+    }
+    p
+}
+
+#[test]
+fn factory_builds_from_a_file_and_refuses_bad_ones() {
+    let d = std::env::temp_dir().join(format!("tacdiff-native-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    let f = NativeFactory;
+    assert_eq!(f.name(), "native");
+    let m = Model::random(&ModelConfig::with_hidden(128), 8).expect("model");
+    let path = d.join("df1.safetensors");
+    m.save(&path).expect("save");
+    let ps = path.display().to_string();
+    let mut pol = f.create(&params(&ps, &[("seed", ParamValue::Integer(3))])).expect("create");
+    let a = pol.act(&[0.1; 36]).expect("act");
+    assert!(a.iter().all(|v| v.is_finite()));
+    for (k, v) in [("threads", ParamValue::Integer(2)), ("precision", ParamValue::Text("bf16".into()))] {
+        assert!(f.create(&params(&ps, &[(k, v)])).is_ok());
+    }
+    // Bad options.
+    let e = f.create(&params(&ps, &[("precision", ParamValue::Text("fp8".into()))])).err().expect("fp8");
+    assert!(e.to_string().contains("fp8"), "{e}");
+    assert!(f.create(&params(&ps, &[("threads", ParamValue::Integer(4))])).is_err());
+    assert!(f.create(&Params::defaults(f.params())).is_err(), "model is required");
+    // Missing, corrupt, wrong width, missing weight.
+    assert!(f.create(&params(&d.join("none.safetensors").display().to_string(), &[])).is_err());
+    let bad = d.join("bad.safetensors");
+    std::fs::write(&bad, b"\x10\x00\x00\x00\x00\x00\x00\x00{garbage}").expect("write");
+    let e = f.create(&params(&bad.display().to_string(), &[])).err().expect("corrupt");
+    assert!(e.to_string().contains("safetensors"), "{e}");
+    let wide = Model::random(&ModelConfig { obs_dim: 20, ..ModelConfig::with_hidden(128) }, 1).expect("wide");
+    let wp = d.join("wide.safetensors");
+    wide.save(&wp).expect("save");
+    let e = f.create(&params(&wp.display().to_string(), &[])).err().expect("width");
+    assert!(e.to_string().contains("36"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn bf16_on_every_isa_agrees() {
+    let m = Model::random(&ModelConfig::with_hidden(256), 77).expect("model");
+    for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512, Isa::Avx512Bf16] {
+        if !isa.available() {
+            eprintln!("skipping {isa:?}: not available on this CPU");
+            continue;
+        }
+        let opts = NativeOptions { isa: Some(isa), precision: Precision::Bf16, ..NativeOptions::default() };
+        let e = worst(&m, opts, 3);
+        eprintln!("N = 256 {isa:?} bf16: max rel err {e:.2e}");
+        assert!(e < 3e-2, "{isa:?}: {e}");
+    }
+}
