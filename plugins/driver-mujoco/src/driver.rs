@@ -522,7 +522,7 @@ impl MujocoDriver {
         let mut qa = [0.0; JOINTS];
         qa.copy_from_slice(q.as_slice());
         self.place(hole, &qa, false)?;
-        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f7);
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x005e_edf7);
         Ok(())
     }
 
@@ -654,14 +654,11 @@ impl RobotDriver for MujocoDriver {
         state.tau_measured = self.last_applied;
         state.external_wrench = self.wrench + self.ft_bias + self.ft_noise;
 
-        let mut mb = self.mbuf;
-        self.data.full_m(&mut mb).map_err(|e| DriverError::Fault(format!("mass matrix: {e:?}")))?;
-        self.mbuf = mb;
+        self.data.full_m(&mut self.mbuf).map_err(|e| DriverError::Fault(format!("mass matrix: {e:?}")))?;
         model.mass = JointMatrix::from_row_slice(&self.mbuf);
-        let bias = self.data.qfrc_bias();
-        for i in 0..JOINTS {
-            model.gravity[i] = self.gravity[i];
-            model.coriolis[i] = bias[i] - self.gravity[i];
+        model.gravity = self.gravity;
+        for (i, b) in self.data.qfrc_bias().iter().take(JOINTS).enumerate() {
+            model.coriolis[i] = b - self.gravity[i];
         }
         model.jacobian = j;
         let rt = pose.rotation.to_rotation_matrix().into_inner().transpose();

@@ -45,7 +45,6 @@ pub struct HoleBox {
 pub fn hole_boxes(obj: &ObjectSpec) -> Vec<HoleBox> {
     let g = 0.5 * obj.clearance_m;
     let depth = obj.hole_depth_m;
-    let hz = 0.5 * depth;
     let mut out = Vec::new();
     match &obj.profile {
         Profile::Box { size_x_m, size_y_m } => {
@@ -54,8 +53,6 @@ pub fn hole_boxes(obj: &ObjectSpec) -> Vec<HoleBox> {
         }
         Profile::Key { rects } => rect_union_walls(rects, g, obj.wall_m, depth, &mut out),
         Profile::Cylinder { diameter_m, ring_segments } => {
-            let n = *ring_segments as f64;
-            let _ = n;
             polygon_walls(*ring_segments, 0.5 * diameter_m + g, obj.wall_m, depth, 0.0, &mut out);
         }
         Profile::Prism { sides, side_m } => {
@@ -68,7 +65,6 @@ pub fn hole_boxes(obj: &ObjectSpec) -> Vec<HoleBox> {
         half: [w, w, 0.5 * BOTTOM_THICKNESS],
         yaw: 0.0,
     });
-    let _ = hz;
     out
 }
 
