@@ -43,6 +43,8 @@ pub fn default_variants() -> Vec<(String, NativeOptions)> {
         ("bf16 1T".into(), NativeOptions { precision: Precision::Bf16, ..base }),
         ("f32 2T".into(), NativeOptions { threads: 2, ..base }),
         ("bf16 2T".into(), NativeOptions { threads: 2, precision: Precision::Bf16, ..base }),
+        ("int8 1T".into(), NativeOptions { precision: Precision::Int8, ..base }),
+        ("int8 2T".into(), NativeOptions { threads: 2, precision: Precision::Int8, ..base }),
     ];
     if Isa::Avx512Bf16.available() {
         v.push((

@@ -18,6 +18,7 @@ pub(crate) trait Plain: Copy + Default {}
 impl Plain for f32 {}
 impl Plain for u16 {}
 impl Plain for u32 {}
+impl Plain for u8 {}
 
 impl<T: Plain> Aligned<T> {
     pub(crate) fn zeros(len: usize) -> Self {

@@ -87,6 +87,9 @@ pub enum Precision {
     F32,
     /// bf16 weights (round to nearest even), f32 activations and accumulation.
     Bf16,
+    /// int8 weights (symmetric, one scale per row), activations quantised per product to 16
+    /// bits (affine, split into two bytes), exact i32 accumulation (AVX512-VNNI `vpdpbusd`).
+    Int8,
 }
 
 impl Precision {
@@ -95,6 +98,7 @@ impl Precision {
         match s {
             "f32" => Some(Self::F32),
             "bf16" => Some(Self::Bf16),
+            "int8" => Some(Self::Int8),
             _ => None,
         }
     }
@@ -104,6 +108,7 @@ impl Precision {
         match self {
             Self::F32 => "f32",
             Self::Bf16 => "bf16",
+            Self::Int8 => "int8",
         }
     }
 }
@@ -122,6 +127,8 @@ pub(crate) fn from_bf16(h: u16) -> f32 {
 enum Data {
     F32(Aligned<f32>),
     Bf16(Aligned<u16>),
+    /// Weights as i8 bits, the scale of each row and the sum of each row's int8 weights.
+    I8(Aligned<u8>, Vec<f32>, Vec<f32>),
 }
 
 /// A matrix packed in 16-row panels.
@@ -143,7 +150,8 @@ impl Packed {
         prec: Precision,
         get: impl Fn(usize, usize) -> f32,
     ) -> Self {
-        let cols_pad = cols_pad.max(cols).next_multiple_of(2);
+        let multiple = if prec == Precision::Int8 { 4 } else { 2 };
+        let cols_pad = cols_pad.max(cols).next_multiple_of(multiple);
         let panels = rows.div_ceil(16);
         let val = |r: usize, c: usize| if r < rows && c < cols { get(r, c) } else { 0.0 };
         let data = match prec {
@@ -173,6 +181,26 @@ impl Packed {
                 }
                 Data::Bf16(a)
             }
+            Precision::Int8 => {
+                let mut a = Aligned::<u8>::zeros(panels * cols_pad * 16);
+                let mut scale = vec![0.0f32; panels * 16];
+                let mut rsum = vec![0.0f32; panels * 16];
+                let s = a.as_mut_slice();
+                for r in 0..panels * 16 {
+                    let m = (0..cols_pad).fold(0.0f32, |m, j| m.max(val(r, j).abs()));
+                    let sc = if m > 0.0 { m / 127.0 } else { 1.0 };
+                    scale[r] = sc;
+                    let (p, l) = (r / 16, r % 16);
+                    let mut sum = 0i64;
+                    for j in 0..cols_pad {
+                        let q = (val(r, j) / sc).round().clamp(-127.0, 127.0) as i8;
+                        sum += q as i64;
+                        s[((p * cols_pad / 4 + j / 4) * 16 + l) * 4 + j % 4] = q as u8;
+                    }
+                    rsum[r] = sum as f32;
+                }
+                Data::I8(a, scale, rsum)
+            }
         };
         Self { panels, cols: cols_pad, data }
     }
@@ -182,12 +210,14 @@ impl Packed {
         match &self.data {
             Data::F32(a) => a.len() * 4,
             Data::Bf16(a) => a.len() * 2,
+            Data::I8(a, s, r) => a.len() + (s.len() + r.len()) * 4,
         }
     }
 }
 
 /// `out[(p - p0) * 16 + l] = sum_j W[p * 16 + l, j] x[j]` for panels `p0..p1`. `scratch`
-/// (at least `m.cols` values) holds the bf16 split of x on [`Isa::Avx512Bf16`].
+/// (at least `m.cols` values) holds the bf16 split of x on [`Isa::Avx512Bf16`] and the
+/// quantised x of int8 matrices.
 /// Does nothing if the slices are too short (an internal invariant, checked to stay sound).
 pub(crate) fn gemv(
     isa: Isa,
@@ -203,6 +233,18 @@ pub(crate) fn gemv(
         return;
     }
     let k = m.cols;
+    if let Data::I8(w, scale, rsum) = &m.data {
+        let (hi, lo) = scratch[..k / 2].split_at_mut(k / 4);
+        let (min, delta) = quantise_u16(isa, &x[..k], hi, lo);
+        #[cfg(target_arch = "x86_64")]
+        if matches!(isa, Isa::Avx512 | Isa::Avx512Bf16) && std::arch::is_x86_feature_detected!("avx512vnni") {
+            // SAFETY: features detected at run time; sizes checked above.
+            unsafe { x86::i8_vnni(w.as_slice(), k, p0, p1, hi, lo, scale, rsum, min, delta, out) };
+            return;
+        }
+        i8_portable(w.as_slice(), k, p0, p1, hi, lo, scale, rsum, min, delta, out);
+        return;
+    }
     match (&m.data, isa) {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the ISA was detected at run time; sizes were checked above.
@@ -227,6 +269,77 @@ pub(crate) fn gemv(
         (Data::Bf16(w), Isa::Avx2) => unsafe { x86::bf16_avx2(w.as_slice(), k, p0, p1, x, out) },
         (Data::F32(w), _) => f32_portable(w.as_slice(), k, p0, p1, x, out),
         (Data::Bf16(w), _) => bf16_portable(w.as_slice(), k, p0, p1, x, out),
+        (Data::I8(..), _) => {}
+    }
+}
+
+/// Quantises x to 16 bits, `x ~ min + delta q`, and stores the high and low bytes of q, four
+/// columns per u32. Returns (min, delta).
+#[inline(always)]
+fn quantise_body(x: &[f32], hi: &mut [u32], lo: &mut [u32]) -> (f32, f32) {
+    let (mut mn, mut mx) = (f32::INFINITY, f32::NEG_INFINITY);
+    for v in x {
+        mn = mn.min(*v);
+        mx = mx.max(*v);
+    }
+    let delta = if mx > mn { (mx - mn) / 65535.0 } else { 1.0 };
+    let inv = 1.0 / delta;
+    for ((xs, h), l) in x.chunks_exact(4).zip(hi.iter_mut()).zip(lo.iter_mut()) {
+        let (mut hv, mut lv) = (0u32, 0u32);
+        for (b, v) in xs.iter().enumerate() {
+            let q = ((v - mn) * inv + 0.5).clamp(0.0, 65535.0) as u32;
+            hv |= (q >> 8) << (8 * b);
+            lv |= (q & 0xFF) << (8 * b);
+        }
+        *h = hv;
+        *l = lv;
+    }
+    (mn, delta)
+}
+
+fn quantise_u16(isa: Isa, x: &[f32], hi: &mut [u32], lo: &mut [u32]) -> (f32, f32) {
+    #[cfg(target_arch = "x86_64")]
+    if matches!(isa, Isa::Avx512 | Isa::Avx512Bf16)
+        && x.len() % 16 == 0
+        && hi.len() >= x.len() / 4
+        && lo.len() >= x.len() / 4
+    {
+        // SAFETY: the ISA was detected at run time; sizes checked just above.
+        return unsafe { x86::quantise_avx512(x, hi, lo) };
+    }
+    let _ = isa;
+    quantise_body(x, hi, lo)
+}
+
+fn i8_portable(
+    w: &[u8],
+    k: usize,
+    p0: usize,
+    p1: usize,
+    hi: &[u32],
+    lo: &[u32],
+    scale: &[f32],
+    rsum: &[f32],
+    min: f32,
+    delta: f32,
+    out: &mut [f32],
+) {
+    for (p, o) in (p0..p1).zip(out.chunks_exact_mut(16)) {
+        let mut ah = [0i32; 16];
+        let mut al = [0i32; 16];
+        for (g, grp) in w[p * k * 16..(p + 1) * k * 16].chunks_exact(64).enumerate() {
+            for l in 0..16 {
+                for b in 0..4 {
+                    let wv = grp[l * 4 + b] as i8 as i32;
+                    ah[l] += wv * ((hi[g] >> (8 * b)) & 0xFF) as i32;
+                    al[l] += wv * ((lo[g] >> (8 * b)) & 0xFF) as i32;
+                }
+            }
+        }
+        for l in 0..16 {
+            let r = p * 16 + l;
+            o[l] = scale[r] * ((ah[l] as f32 * 256.0 + al[l] as f32) * delta + min * rsum[r]);
+        }
     }
 }
 
@@ -453,6 +566,120 @@ mod x86 {
                     b0 = _mm512_dpbf16_ps(b0, v, bh(_mm512_set1_epi32(*lp.add(q) as i32)));
                 }
                 _mm512_storeu_ps(op.add((p - p0) * 16), _mm512_add_ps(a0, b0));
+                p += 1;
+            }
+        }
+    }
+
+    /// As `quantise_body`, 16 columns at a time.
+    ///
+    /// # Safety
+    /// AVX-512F available, `x.len()` a multiple of 16, `hi` and `lo` at least `x.len() / 4`.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn quantise_avx512(x: &[f32], hi: &mut [u32], lo: &mut [u32]) -> (f32, f32) {
+        let n = x.len();
+        let xp = x.as_ptr();
+        // SAFETY (whole body): offsets below n (x) and n / 4 (hi, lo).
+        unsafe {
+            let (mut vmin, mut vmax) = (_mm512_set1_ps(f32::INFINITY), _mm512_set1_ps(f32::NEG_INFINITY));
+            let mut i = 0;
+            while i < n {
+                let v = _mm512_loadu_ps(xp.add(i));
+                vmin = _mm512_min_ps(vmin, v);
+                vmax = _mm512_max_ps(vmax, v);
+                i += 16;
+            }
+            let (mn, mx) = (_mm512_reduce_min_ps(vmin), _mm512_reduce_max_ps(vmax));
+            let delta = if mx > mn { (mx - mn) / 65535.0 } else { 1.0 };
+            let (vmn, inv, half) = (_mm512_set1_ps(mn), _mm512_set1_ps(1.0 / delta), _mm512_set1_ps(0.5));
+            let (top, zero, byte) =
+                (_mm512_set1_epi32(65535), _mm512_setzero_si512(), _mm512_set1_epi32(0xFF));
+            let mut i = 0;
+            while i < n {
+                let v = _mm512_fmadd_ps(_mm512_sub_ps(_mm512_loadu_ps(xp.add(i)), vmn), inv, half);
+                let q = _mm512_max_epi32(_mm512_min_epi32(_mm512_cvttps_epi32(v), top), zero);
+                let h = _mm512_cvtepi32_epi8(_mm512_srli_epi32::<8>(q));
+                let l = _mm512_cvtepi32_epi8(_mm512_and_si512(q, byte));
+                _mm_storeu_si128(hi.as_mut_ptr().add(i / 4).cast(), h);
+                _mm_storeu_si128(lo.as_mut_ptr().add(i / 4).cast(), l);
+                i += 16;
+            }
+            (mn, delta)
+        }
+    }
+
+    /// # Safety
+    /// AVX-512F and AVX512-VNNI available; `w` in the int8 layout holds panels `p0..p1` of `k`
+    /// (a multiple of 4) columns; `hi`, `lo` hold `k / 4` groups; `scale`, `rsum` every row;
+    /// `out.len() >= (p1 - p0) * 16`.
+    #[target_feature(enable = "avx512f,avx512vnni")]
+    pub(super) unsafe fn i8_vnni(
+        w: &[u8],
+        k: usize,
+        p0: usize,
+        p1: usize,
+        hi: &[u32],
+        lo: &[u32],
+        scale: &[f32],
+        rsum: &[f32],
+        min: f32,
+        delta: f32,
+        out: &mut [f32],
+    ) {
+        let (wp, hp, lp, op) = (w.as_ptr(), hi.as_ptr(), lo.as_ptr(), out.as_mut_ptr());
+        let stride = k * 16;
+        let groups = k / 4;
+        // SAFETY (whole body): every offset stays inside the panels the caller vouched for.
+        unsafe {
+            let fin = |ah: __m512i, al: __m512i, r: usize| -> __m512 {
+                let v =
+                    _mm512_fmadd_ps(_mm512_cvtepi32_ps(ah), _mm512_set1_ps(256.0), _mm512_cvtepi32_ps(al));
+                let v = _mm512_fmadd_ps(
+                    v,
+                    _mm512_set1_ps(delta),
+                    _mm512_mul_ps(_mm512_set1_ps(min), _mm512_loadu_ps(rsum.as_ptr().add(r))),
+                );
+                _mm512_mul_ps(v, _mm512_loadu_ps(scale.as_ptr().add(r)))
+            };
+            let ld = |p: *const u8| _mm512_loadu_si512(p.cast());
+            let mut p = p0;
+            while p + 4 <= p1 {
+                let w0 = wp.add(p * stride);
+                let (w1, w2, w3) = (w0.add(stride), w0.add(2 * stride), w0.add(3 * stride));
+                let z = _mm512_setzero_si512();
+                let (mut a0, mut a1, mut a2, mut a3, mut b0, mut b1, mut b2, mut b3) =
+                    (z, z, z, z, z, z, z, z);
+                for g in 0..groups {
+                    let xh = _mm512_set1_epi32(*hp.add(g) as i32);
+                    let xl = _mm512_set1_epi32(*lp.add(g) as i32);
+                    let o = g * 64;
+                    let (v0, v1, v2, v3) = (ld(w0.add(o)), ld(w1.add(o)), ld(w2.add(o)), ld(w3.add(o)));
+                    a0 = _mm512_dpbusd_epi32(a0, xh, v0);
+                    a1 = _mm512_dpbusd_epi32(a1, xh, v1);
+                    a2 = _mm512_dpbusd_epi32(a2, xh, v2);
+                    a3 = _mm512_dpbusd_epi32(a3, xh, v3);
+                    b0 = _mm512_dpbusd_epi32(b0, xl, v0);
+                    b1 = _mm512_dpbusd_epi32(b1, xl, v1);
+                    b2 = _mm512_dpbusd_epi32(b2, xl, v2);
+                    b3 = _mm512_dpbusd_epi32(b3, xl, v3);
+                }
+                let o = op.add((p - p0) * 16);
+                _mm512_storeu_ps(o, fin(a0, b0, p * 16));
+                _mm512_storeu_ps(o.add(16), fin(a1, b1, p * 16 + 16));
+                _mm512_storeu_ps(o.add(32), fin(a2, b2, p * 16 + 32));
+                _mm512_storeu_ps(o.add(48), fin(a3, b3, p * 16 + 48));
+                p += 4;
+            }
+            while p < p1 {
+                let w0 = wp.add(p * stride);
+                let z = _mm512_setzero_si512();
+                let (mut a0, mut b0) = (z, z);
+                for g in 0..groups {
+                    let v = ld(w0.add(g * 64));
+                    a0 = _mm512_dpbusd_epi32(a0, _mm512_set1_epi32(*hp.add(g) as i32), v);
+                    b0 = _mm512_dpbusd_epi32(b0, _mm512_set1_epi32(*lp.add(g) as i32), v);
+                }
+                _mm512_storeu_ps(op.add((p - p0) * 16), fin(a0, b0, p * 16));
                 p += 1;
             }
         }
@@ -760,8 +987,8 @@ mod tests {
 
     #[test]
     fn every_isa_computes_the_same_product() {
-        for prec in [Precision::F32, Precision::Bf16] {
-            let (rows, cols) = (100, 70);
+        for prec in [Precision::F32, Precision::Bf16, Precision::Int8] {
+            let (rows, cols) = (100, 72);
             let get = |r: usize, c: usize| ((r * 31 + c * 17) % 23) as f32 / 23.0 - 0.5;
             let m = Packed::new(rows, cols, cols, prec, get);
             let x: Vec<f32> =
@@ -782,7 +1009,8 @@ mod tests {
                         if prec == Precision::Bf16 { from_bf16(to_bf16(get(r, c))) } else { get(r, c) }
                     };
                     let exact: f32 = (0..cols).map(|c| w(c) * x[c]).sum();
-                    assert!((out[r] - exact).abs() < 1e-4, "{isa:?} {prec:?} row {r}: {} vs {exact}", out[r]);
+                    let tol = if prec == Precision::Int8 { 0.05 } else { 1e-4 };
+                    assert!((out[r] - exact).abs() < tol, "{isa:?} {prec:?} row {r}: {} vs {exact}", out[r]);
                     if (32..80).contains(&r) {
                         assert_eq!(part[r - 32], out[r], "{isa:?} partial");
                     }
@@ -790,6 +1018,17 @@ mod tests {
                 assert!(out[rows..].iter().all(|v| *v == 0.0));
             }
         }
+    }
+
+    #[test]
+    fn quantisers_agree() {
+        let x: Vec<f32> = (0..96).map(|i| ((i * 37 % 101) as f32 - 40.0) * 0.013).collect();
+        let (mut h1, mut l1, mut h2, mut l2) =
+            (vec![0u32; 24], vec![0u32; 24], vec![0u32; 24], vec![0u32; 24]);
+        let a = quantise_body(&x, &mut h1, &mut l1);
+        let b = quantise_u16(Isa::detect(), &x, &mut h2, &mut l2);
+        assert_eq!(a, b);
+        assert_eq!((h1, l1), (h2, l2));
     }
 
     #[test]

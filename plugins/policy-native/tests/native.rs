@@ -67,6 +67,19 @@ fn bf16_stays_close_to_the_reference() {
 }
 
 #[test]
+fn int8_stays_close_to_the_reference() {
+    for n in [128, 512] {
+        let m = Model::random(&ModelConfig::with_hidden(n), 9 + n as u64).expect("model");
+        for (isa, threads) in [(None, 1), (None, 2), (Some(Isa::Portable), 1)] {
+            let opts = NativeOptions { threads, isa, precision: Precision::Int8, ..NativeOptions::default() };
+            let e = worst(&m, opts, 4);
+            eprintln!("N = {n} {isa:?} {threads}T int8: max rel err {e:.2e}");
+            assert!(e < 5e-2, "int8 N = {n}: {e}");
+        }
+    }
+}
+
+#[test]
 fn normalisation_and_odd_sizes_match_the_reference() {
     let c = ModelConfig {
         hidden: 100,
