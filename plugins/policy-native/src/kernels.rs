@@ -300,7 +300,7 @@ fn quantise_body(x: &[f32], hi: &mut [u32], lo: &mut [u32]) -> (f32, f32) {
 fn quantise_u16(isa: Isa, x: &[f32], hi: &mut [u32], lo: &mut [u32]) -> (f32, f32) {
     #[cfg(target_arch = "x86_64")]
     if matches!(isa, Isa::Avx512 | Isa::Avx512Bf16)
-        && x.len() % 16 == 0
+        && x.len().is_multiple_of(16)
         && hi.len() >= x.len() / 4
         && lo.len() >= x.len() / 4
     {
