@@ -229,8 +229,9 @@ impl Executor {
                 break;
             }
             ticks += 1;
-            let ls = &self.loop_state;
-            if self.config.success.reached(&judged_hole, &ls.state.pose) && self.extra_condition_holds() {
+            if self.config.success.reached(&judged_hole, &self.loop_state.state.pose)
+                && self.extra_condition_holds()
+            {
                 reason = EndReason::Success;
                 break;
             }
@@ -265,8 +266,8 @@ impl Executor {
         })
     }
 
-    fn extra_condition_holds(&self) -> bool {
-        self.success_condition.as_ref().is_none_or(|c| c.check().unwrap_or(false))
+    fn extra_condition_holds(&mut self) -> bool {
+        self.success_condition.as_mut().is_none_or(|c| c.check().unwrap_or(false))
     }
 
     /// Sets the state and model the next [`Executor::compute`] sees, bypassing the driver (for

@@ -47,7 +47,8 @@ fn conditions_are_expressions_and_cannot_loop() {
 
 #[test]
 fn an_oversized_condition_stops_with_its_position() {
-    let c = Condition::compile(&engine(), "\"a\".pad(100000, \"b\") == \"\"", origin()).expect("compiles");
+    let mut c =
+        Condition::compile(&engine(), "\"a\".pad(100000, \"b\") == \"\"", origin()).expect("compiles");
     let e = c.check().expect_err("must hit the string limit");
     assert_eq!(e.file, PathBuf::from("tree.yaml"));
     assert_eq!(e.line, 7);
@@ -56,7 +57,7 @@ fn an_oversized_condition_stops_with_its_position() {
 
 #[test]
 fn a_condition_must_be_a_bool() {
-    let c = Condition::compile(&engine(), "1 + 2", origin()).expect("compiles");
+    let mut c = Condition::compile(&engine(), "1 + 2", origin()).expect("compiles");
     let e = c.check().expect_err("not a bool");
     assert!(e.message.contains("not a bool"), "{}", e.message);
 }
@@ -72,7 +73,7 @@ fn a_syntax_error_is_reported_at_compile_time() {
 fn signals_reach_conditions() {
     let signals = Arc::new(Signals::default());
     let eng = ScriptEngine::new(signals.clone(), ScriptLimits::default());
-    let c = Condition::compile(&eng, "depth() > 0.028 && f_ext(2) < -1.0", origin()).expect("compiles");
+    let mut c = Condition::compile(&eng, "depth() > 0.028 && f_ext(2) < -1.0", origin()).expect("compiles");
     let mut obs = [0.0; 18];
     obs[2] = -3.0;
     signals.publish(&SignalValues {
@@ -93,7 +94,7 @@ fn signals_reach_conditions() {
 
 #[test]
 fn out_of_range_signal_index_is_an_error() {
-    let c = Condition::compile(&engine(), "f_ext(9) > 0.0", origin()).expect("compiles");
+    let mut c = Condition::compile(&engine(), "f_ext(9) > 0.0", origin()).expect("compiles");
     assert!(c.check().is_err());
 }
 
@@ -173,4 +174,13 @@ fn a_script_returning_a_bad_command_is_refused() {
     let mut p = ScriptPrimitive::load(&engine(), ScriptPrimitiveSpec { file: &f, params: rhai::Map::new() })
         .expect("loads");
     assert!(tick_script(&mut p).is_err());
+}
+
+#[test]
+fn signal_calls_become_variables() {
+    let (text, used) =
+        super::signals::rewrite_calls("depth() > 0.028 && f_ext(2) < -1.0 || \"time()\" == x(1)");
+    assert_eq!(text, "depth > 0.028 && f_ext_2 < -1.0 || \"time()\" == x(1)");
+    let names: Vec<&str> = used.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["depth", "f_ext_2"]);
 }

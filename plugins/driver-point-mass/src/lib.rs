@@ -29,6 +29,7 @@ pub struct PointMass {
     contact_stiffness: f64,
     start_height_m: f64,
     perturb_m: f64,
+    offset: [f64; 2],
     nominal_hole: Pose,
     hole: Pose,
     position: Vector3<f64>,
@@ -59,6 +60,7 @@ impl PointMass {
             contact_stiffness: params.scalar("contact_stiffness_n_m"),
             start_height_m: params.scalar("start_height_m"),
             perturb_m: params.scalar("perturbation_m"),
+            offset: params.vector::<2>("hole_offset_m"),
             nominal_hole: hole,
             hole,
             position: Vector3::zeros(),
@@ -104,7 +106,7 @@ impl RobotDriver for PointMass {
         } else {
             (0.0, 0.0)
         };
-        self.hole = self.nominal_hole * Translation3::new(dx, dy, 0.0);
+        self.hole = self.nominal_hole * Translation3::new(self.offset[0] + dx, self.offset[1] + dy, 0.0);
         let start = self.nominal_hole * Translation3::new(0.0, 0.0, -self.start_height_m);
         self.position = start.translation.vector;
         self.rotation = self.nominal_hole.rotation;
@@ -215,6 +217,14 @@ const PARAMS: &[ParamSpec] = &[
         0.0,
         0.1,
         "uniform +- shift of the true hole in x and y, per seed",
+    ),
+    ParamSpec::vector(
+        "hole_offset_m",
+        "m",
+        &[0.0, 0.0],
+        -0.1,
+        0.1,
+        "fixed shift of the true hole (x, y, hole frame)",
     ),
 ];
 

@@ -1,0 +1,232 @@
+//! The executor on the point-mass driver: policies in virtual time, safe refusal of bad
+//! observations, determinism, and no allocation on the steady 1 kHz path.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use tacdiff_core::executor::EndReason;
+use tacdiff_core::observation::PolicyInput;
+use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
+use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
+use tacdiff_core::robot::{RobotModel, RobotState};
+use tacdiff_core::task::load_task;
+
+/// Counts allocations made by the current thread (tests run in parallel threads).
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCS.with(|c| c.get())
+}
+
+/// A policy that pushes down with a constant force, or returns NaN, counting its calls.
+struct Push {
+    force: f32,
+    calls: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl Policy for Push {
+    fn reset(&mut self, _seed: u64) {}
+    fn act(&mut self, _input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
+        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok([0.0, 0.0, self.force, 0.0, 0.0, 0.0])
+    }
+}
+
+const PUSH_PARAMS: &[ParamSpec] = &[ParamSpec::scalar("force_n", "N", 8.0, -100.0, 100.0, "push")];
+
+struct PushFactory(Arc<std::sync::atomic::AtomicU64>);
+
+impl PolicyFactory for PushFactory {
+    fn name(&self) -> &str {
+        "push"
+    }
+    fn description(&self) -> &str {
+        "test policy"
+    }
+    fn params(&self) -> &[ParamSpec] {
+        PUSH_PARAMS
+    }
+    fn create(&self, p: &Params) -> Result<Box<dyn Policy>, PluginError> {
+        Ok(Box::new(Push { force: p.scalar("force_n") as f32, calls: self.0.clone() }))
+    }
+}
+
+fn registry(calls: &Arc<std::sync::atomic::AtomicU64>) -> Registry {
+    let mut r = Registry::new();
+    r.add_filter(Arc::new(tacdiff_filter_ds::DynamicSystemFilterFactory), PluginSource::BuiltIn);
+    r.add_filter(Arc::new(tacdiff_filter_hold::HoldFilterFactory), PluginSource::BuiltIn);
+    r.add_driver(Arc::new(tacdiff_driver_point_mass::PointMassFactory), PluginSource::BuiltIn);
+    r.add_policy(Arc::new(PushFactory(calls.clone())), PluginSource::BuiltIn);
+    for f in tacdiff_skills::factories() {
+        r.add_primitive(f, PluginSource::BuiltIn);
+    }
+    r
+}
+
+fn trees() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("trees")
+}
+
+fn task_file(body: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tacdiff-exec-{}-{}", std::process::id(), rand_suffix()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let p = dir.join("task.yaml");
+    std::fs::write(&p, body).expect("write");
+    p
+}
+
+fn rand_suffix() -> u64 {
+    use std::hash::{BuildHasher, RandomState};
+    RandomState::new().hash_one(0u8)
+}
+
+/// The true hole lies 3 mm beside the nominal one: the peg lands on the table, contact succeeds,
+/// and `policy_insert` pushes (it cannot find the hole: this policy only pushes down).
+fn diffusion_task(extra: &str) -> String {
+    format!(
+        "driver:\n  plugin: point_mass\n  params: {{hole_width_m: 0.004, hole_depth_m: 0.03, hole_offset_m: [0.003, 0.0]}}\nhole:\n  position_m: [0.5, 0.0, 0.1]\n\
+         tree: {}\npolicy:\n  backend: push\n  rate_hz: 100\nsuccess:\n  depth_m: 0.02\ntime_limit_s: 3\n{extra}",
+        trees().join("diffusion-insertion.yaml").display()
+    )
+}
+
+#[test]
+fn a_policy_at_100_hz_is_called_100_times_a_second_of_virtual_time() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    let task = load_task(&task_file(&diffusion_task("")), &[], &mut reg).expect("task loads");
+    let mut exec = task.build_executor(&reg, true).expect("builds");
+    let out = exec.run_trial(3).expect("runs");
+    assert_eq!(out.reason, EndReason::TimeLimit);
+    // Inferences run only while policy_insert is active: count its ticks in the trace.
+    let trace = exec.trace();
+    let label_of = |r: &tacdiff_core::executor::TraceRow| trace.label(r).to_string();
+    let policy_ticks = trace.rows.iter().filter(|r| label_of(r) == "policy_insert").count() as u64;
+    assert!(policy_ticks > 1000, "policy_insert ran {policy_ticks} ticks");
+    let expected = policy_ticks.div_ceil(10);
+    assert!(out.inferences.abs_diff(expected) <= 1, "{} inferences for {policy_ticks} ticks", out.inferences);
+    assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), out.inferences);
+    // F_df steps every 10 ticks; the filtered F_ff never jumps by more than a fraction of a step.
+    let rows: Vec<_> = trace.rows.iter().filter(|r| label_of(r) == "policy_insert").collect();
+    let max_jump =
+        rows.windows(2).map(|w| (w[1].feed_forward[2] - w[0].feed_forward[2]).abs()).fold(0.0, f64::max);
+    assert!(max_jump < 0.35 * 8.0, "F_ff jumped by {max_jump} N");
+}
+
+#[test]
+fn the_hold_filter_passes_the_staircase_through() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    let task = load_task(&task_file(&diffusion_task("filter: {plugin: hold}\n")), &[], &mut reg)
+        .expect("task loads");
+    let mut exec = task.build_executor(&reg, true).expect("builds");
+    let out = exec.run_trial(3).expect("runs");
+    assert_eq!(out.reason, EndReason::TimeLimit);
+    let trace = exec.trace();
+    let jumps =
+        trace.rows.windows(2).filter(|w| (w[1].feed_forward[2] - w[0].feed_forward[2]).abs() > 7.9).count();
+    assert!(jumps >= 1, "the first F_df must arrive as a full step without the filter");
+}
+
+#[test]
+fn a_non_finite_observation_is_refused_and_the_trial_ends_holding() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
+    let tree = dir.join("policy-only.yaml");
+    std::fs::write(&tree, "root:\n  action: {primitive: policy_insert}\n").expect("write tree");
+    let body = diffusion_task("").replace(
+        &trees().join("diffusion-insertion.yaml").display().to_string(),
+        &tree.display().to_string(),
+    );
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let mut exec = task.build_executor(&reg, false).expect("builds");
+    let mut state = RobotState::default();
+    state.external_wrench[0] = f64::NAN;
+    exec.set_state(&state, &RobotModel::default());
+    let err = exec.compute_tick(0.0).expect_err("refused");
+    assert!(err.contains("not finite"), "{err}");
+    assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 0, "the policy must not see NaN");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_trace() {
+    let run = |seed| {
+        let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let mut reg = registry(&calls);
+        let body = diffusion_task("")
+            .replace("hole_offset_m: [0.003, 0.0]", "hole_offset_m: [0.0015, 0.0], perturbation_m: 0.001");
+        let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+        let mut exec = task.build_executor(&reg, true).expect("builds");
+        let out = exec.run_trial(seed).expect("runs");
+        (out.ticks, out.goal_error, exec.trace().rows.clone())
+    };
+    let (a, b, c) = (run(7), run(7), run(8));
+    assert!(a == b, "same seed, different traces");
+    // Seeds move the true hole, so the error against it differs.
+    assert!(a.1 != c.1, "different seeds, same outcome");
+}
+
+#[test]
+fn steady_ticks_do_not_allocate() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    // A reactive tree with a Rhai condition over a running primitive, plus the policy and filter.
+    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
+    let tree = dir.join("tree.yaml");
+    std::fs::write(
+        &tree,
+        "root:\n  reactive_sequence:\n    - condition: \"depth() < 0.5 && force() < 1000.0\"\n    - timeout:\n        seconds: 100\n        child:\n          action: {primitive: policy_insert, params: {depth_m: 0.4}}\n",
+    )
+    .expect("write tree");
+    let body = diffusion_task("").replace(
+        &trees().join("diffusion-insertion.yaml").display().to_string(),
+        &tree.display().to_string(),
+    );
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let mut exec = task.build_executor(&reg, false).expect("builds");
+    let mut state = RobotState::default();
+    let mut model = RobotModel::default();
+    for i in 0..6 {
+        model.jacobian[(i, i)] = 1.0;
+        model.body_jacobian[(i, i)] = 1.0;
+    }
+    state.pose = task.hole;
+    exec.set_state(&state, &model);
+    for k in 0..100 {
+        exec.compute_tick(k as f64 * 1e-3).expect("tick");
+    }
+    let before = allocations();
+    for k in 100..2100 {
+        exec.compute_tick(k as f64 * 1e-3).expect("tick");
+    }
+    let per_tick = (allocations() - before) as f64 / 2000.0;
+    assert_eq!(per_tick, 0.0, "{per_tick} allocations per tick");
+}
