@@ -121,11 +121,6 @@ impl ModelConfig {
         if !ok_beta(self.beta1) || !ok_beta(self.beta2) {
             return bad(format!("beta1 = {}, beta2 = {} (must lie in (0, 1))", self.beta1, self.beta2));
         }
-        // beta[0] = beta1 and beta[i] = beta1 + (beta2 - beta1) (i - 1) / T: all must be in (0, 1).
-        let last = self.beta1 + (self.beta2 - self.beta1) * (self.steps as f64 - 1.0) / self.steps as f64;
-        if !ok_beta(last) {
-            return bad(format!("beta schedule leaves (0, 1): beta[T] = {last}"));
-        }
         if !(self.bn_eps.is_finite() && self.bn_eps > 0.0) {
             return bad(format!("bn_eps = {}", self.bn_eps));
         }

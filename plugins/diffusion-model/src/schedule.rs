@@ -1,10 +1,14 @@
 //! The DDPM noise schedule of the released code.
 //!
-//! Arrays have T + 2 entries indexed 0..=T+1. `beta[i] = b1 + (b2 - b1) (i - 1) / T` for
-//! i >= 1, so `beta[1] = b1` and `beta[T+1] = b2` (the last entry is never used by sampling,
-//! whose largest index is T); `beta[0]` is overwritten with b1. `alpha = 1 - beta` and
-//! `alpha_bar[i] = prod_{k=0..=i} alpha[k]`: the product includes index 0, so even
-//! `alpha_bar[1] = (1 - b1)^2`.
+//! Arrays have T + 1 entries indexed 0..=T. `beta[i] = b1 + (b2 - b1) (i - 1) / (T - 1)` for
+//! i >= 1, so `beta[1] = b1` and `beta[T] = b2`; `beta[0]` is set to b1 as well.
+//! `alpha = 1 - beta` and `alpha_bar[i] = prod_{k=0..=i} alpha[k]`: the product includes
+//! index 0, so even `alpha_bar[1] = (1 - b1)^2`.
+//!
+//! Checked against the constants baked into the authors' released ONNX graphs (the
+//! `onnx` feature's tests): 1/sqrt(alpha_i) of the first step is 1/sqrt(1 - b2) there, and
+//! every coefficient agrees to 6e-5 relative (the worst, (1 - alpha_1) / sqrt(1 - alpha_bar_1),
+//! suffers f32 cancellation on the authors' side; this schedule is computed in f64).
 
 use crate::ModelConfig;
 
@@ -15,7 +19,7 @@ pub struct Schedule {
     pub steps: usize,
     /// Extra calls at i = 1.
     pub extra_steps: usize,
-    /// beta[0..=T+1].
+    /// beta[0..=T].
     pub beta: Vec<f64>,
     /// alpha = 1 - beta.
     pub alpha: Vec<f64>,
@@ -43,7 +47,8 @@ impl Schedule {
     pub fn new(config: &ModelConfig) -> Self {
         let t = config.steps;
         let (b1, b2) = (config.beta1, config.beta2);
-        let mut beta: Vec<f64> = (0..t + 2).map(|i| b1 + (b2 - b1) * (i as f64 - 1.0) / t as f64).collect();
+        let span = (t.max(2) - 1) as f64;
+        let mut beta: Vec<f64> = (0..t + 1).map(|i| b1 + (b2 - b1) * (i as f64 - 1.0) / span).collect();
         beta[0] = b1;
         let alpha: Vec<f64> = beta.iter().map(|b| 1.0 - b).collect();
         let mut alpha_bar = Vec::with_capacity(alpha.len());

@@ -29,12 +29,12 @@ fn parameter_count_matches_the_closed_form() {
 fn schedule_indexing_follows_the_released_code() {
     let c = ModelConfig::default();
     let s = Schedule::new(&c);
-    assert_eq!(s.beta.len(), 52);
+    assert_eq!(s.beta.len(), 51);
     let (b1, b2) = (1e-4, 0.02);
     assert_eq!(s.beta[0], b1);
     assert!((s.beta[1] - b1).abs() < 1e-15);
-    assert!((s.beta[51] - b2).abs() < 1e-15);
-    assert!((s.beta[50] - (b1 + (b2 - b1) * 49.0 / 50.0)).abs() < 1e-15);
+    assert!((s.beta[2] - (b1 + (b2 - b1) / 49.0)).abs() < 1e-15);
+    assert!((s.beta[50] - b2).abs() < 1e-15);
     // alpha_bar includes index 0.
     assert!((s.alpha_bar[0] - (1.0 - b1)).abs() < 1e-12);
     assert!((s.alpha_bar[1] - (1.0 - b1) * (1.0 - b1)).abs() < 1e-12);
@@ -58,7 +58,9 @@ fn schedule_indexing_follows_the_released_code() {
     assert!((k.s as f64 - s.beta[50].sqrt()).abs() < 1e-7);
     // The paper's value is a config value.
     let paper = ModelConfig { beta2: 0.01, ..ModelConfig::default() };
-    assert!((Schedule::new(&paper).beta[51] - 0.01).abs() < 1e-15);
+    assert!((Schedule::new(&paper).beta[50] - 0.01).abs() < 1e-15);
+    // The first sampling step of the released graph: 1/sqrt(1 - 0.02).
+    assert!((s.coefficients(50).a - 1.010_152_5).abs() < 1e-6);
 }
 
 #[test]
