@@ -1,5 +1,6 @@
 //! The executor on the point-mass driver: policies in virtual time, safe refusal of bad
 //! observations, determinism, and no allocation on the steady 1 kHz path.
+#![allow(clippy::field_reassign_with_default)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

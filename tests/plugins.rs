@@ -137,3 +137,19 @@ fn discovery_on_the_plugin_path_reports_bad_libraries_without_stopping() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("libjunk"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_plugin_guide_quotes_the_example_crate_exactly() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let guide = std::fs::read_to_string(root.join("doc/plugins.md")).expect("guide");
+    for file in ["plugins/example-filter/src/lib.rs", "plugins/example-filter/Cargo.toml"] {
+        let begin = format!("<!-- BEGIN {file} -->\n");
+        let start = guide.find(&begin).unwrap_or_else(|| panic!("guide does not quote {file}")) + begin.len();
+        let block = &guide[start..];
+        let block = &block[block.find('\n').map_or(0, |i| i + 1)..];
+        let end = block.find("```\n<!-- END -->").expect("end marker");
+        let quoted = &block[..end];
+        let actual = std::fs::read_to_string(root.join(file)).expect("source");
+        assert_eq!(quoted, actual, "doc/plugins.md is out of date for {file}");
+    }
+}

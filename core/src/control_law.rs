@@ -109,6 +109,7 @@ pub fn direct_feed_forward(cmd: &Command) -> Option<Wrench> {
 }
 
 #[cfg(test)]
+#[allow(clippy::field_reassign_with_default)]
 mod tests {
     use super::*;
     use crate::spatial::{Jacobian, JointMatrix, Pose, diagonal6};

@@ -3,7 +3,7 @@
 
 use crate::factory::SkillFactory;
 use crate::motion::{impedance, set_impedance, still};
-use std::f64::consts::TAU;
+use std::f64::consts::{FRAC_PI_2, TAU};
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::{UnitQuaternion, Vector3};
 use tacdiff_core::params::{ParamSpec, Params};
@@ -31,7 +31,7 @@ const PARAMS: &[ParamSpec] = &[
     ParamSpec::vector(
         "phase_rad",
         "rad",
-        &[0.0, 1.5708, 0.0, 0.0, 1.5708, 0.0],
+        &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
         -7.0,
         7.0,
         "oscillation phase per axis",

@@ -112,10 +112,10 @@ fn run_trials(
             let Some(&seed) = seeds.get(i) else { return Ok(()) };
             match exec.run_trial(seed) {
                 Ok(o) => {
-                    if let Some(dir) = trace_dir {
-                        if let Err(e) = write_trace(dir, seed, exec.trace()) {
-                            lock(&collected).errors.push(format!("trace of seed {seed}: {e}"));
-                        }
+                    if let Some(dir) = trace_dir
+                        && let Err(e) = write_trace(dir, seed, exec.trace())
+                    {
+                        lock(&collected).errors.push(format!("trace of seed {seed}: {e}"));
                     }
                     if o.success {
                         successes.fetch_add(1, Ordering::Relaxed);

@@ -3,8 +3,10 @@
 //!
 //! `cargo bench --bench executor_tick` prints criterion's estimate and, from a histogram of
 //! 200,000 individually timed ticks, the median and p99.
+#![allow(clippy::field_reassign_with_default)]
 
-use criterion::{Criterion, black_box};
+use criterion::Criterion;
+use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;

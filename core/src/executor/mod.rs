@@ -191,10 +191,8 @@ impl Executor {
         ls.policy_output = Wrench::zeros();
         ls.virtual_policy.reset();
         ls.timer = TickTimer::new(self.config.budget_ns);
-        if !simulated {
-            if let Some(p) = self.policy.take() {
-                ls.realtime_policy = Some(RealtimePolicy::start(p));
-            }
+        if !simulated && let Some(p) = self.policy.take() {
+            ls.realtime_policy = Some(RealtimePolicy::start(p));
         }
         let limit_ticks = (self.config.time_limit_s / ls.period_s).round() as u64;
         let mut reason = EndReason::TimeLimit;

@@ -61,11 +61,11 @@ impl VirtualPolicy {
         now_s: f64,
         input: &PolicyInput,
     ) -> Result<Wrench, PluginError> {
-        if let Some((due, a)) = self.pending {
-            if now_s + 1e-9 >= due {
-                self.latest = a;
-                self.pending = None;
-            }
+        if let Some((due, a)) = self.pending
+            && now_s + 1e-9 >= due
+        {
+            self.latest = a;
+            self.pending = None;
         }
         if self.pending.is_none() {
             if input.iter().any(|x| !x.is_finite()) {
@@ -160,10 +160,10 @@ impl RealtimePolicy {
             return Err(e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into())));
         }
         self.input.write(input);
-        if let Some((a, n)) = self.output.read() {
-            if n > 0 {
-                self.latest = to_wrench(&a);
-            }
+        if let Some((a, n)) = self.output.read()
+            && n > 0
+        {
+            self.latest = to_wrench(&a);
         }
         Ok(self.latest)
     }

@@ -212,10 +212,10 @@ impl Registry {
             let mut paths: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
             paths.sort();
             for p in paths {
-                if p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION) {
-                    if let Err(e) = self.load(&p) {
-                        errors.push(e);
-                    }
+                if p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)
+                    && let Err(e) = self.load(&p)
+                {
+                    errors.push(e);
                 }
             }
         }

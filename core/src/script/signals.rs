@@ -52,8 +52,8 @@ impl Signals {
         self.set(TIME, v.time_s);
         self.set(DEPTH, v.depth_m);
         if let Some(o) = v.observation {
-            for i in 0..18 {
-                self.set(F_EXT + i, o[i]);
+            for (i, x) in o.iter().enumerate() {
+                self.set(F_EXT + i, *x);
             }
         }
         for i in 0..3 {

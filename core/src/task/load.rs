@@ -156,12 +156,12 @@ pub fn load_task(
     if spec.hole.position_m.iter().chain(spec.hole.rpy_rad.iter()).any(|v| !v.is_finite()) {
         diags.push(map.error("hole", "hole.position_m and hole.rpy_rad must be finite"));
     }
-    if let Some(r) = spec.policy.as_ref().and_then(|p| p.rate_hz) {
-        if !finite_positive(r) {
-            diags.push(
-                map.error("policy.rate_hz", format!("policy.rate_hz must be a positive rate in Hz, got {r}")),
-            );
-        }
+    if let Some(r) = spec.policy.as_ref().and_then(|p| p.rate_hz)
+        && !finite_positive(r)
+    {
+        diags.push(
+            map.error("policy.rate_hz", format!("policy.rate_hz must be a positive rate in Hz, got {r}")),
+        );
     }
 
     let engine = ScriptEngine::new(Arc::new(Signals::default()), ScriptLimits::default());
@@ -198,10 +198,10 @@ pub fn load_task(
     };
 
     let object_file = spec.object.as_ref().map(|o| relative(path, o));
-    if let Some(o) = &object_file {
-        if !o.is_file() {
-            diags.push(map.error("object", format!("object file {} not found", o.display())));
-        }
+    if let Some(o) = &object_file
+        && !o.is_file()
+    {
+        diags.push(map.error("object", format!("object file {} not found", o.display())));
     }
     let success_origin = spec.success.condition.as_ref().and_then(|src| {
         let (line, col) = map.position("success.condition");

@@ -253,10 +253,10 @@ impl TreeRuntime {
             seg.reset_bt();
         }
         for l in &mut self.leaves {
-            if l.active {
-                if let LeafKind::Primitive(i) = l.kind {
-                    self.primitives[i].halt();
-                }
+            if l.active
+                && let LeafKind::Primitive(i) = l.kind
+            {
+                self.primitives[i].halt();
             }
             l.active = false;
             l.last_cycle = 0;
