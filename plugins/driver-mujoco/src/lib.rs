@@ -29,7 +29,7 @@ pub mod testkit;
 
 pub use driver::{DriverConfig, MujocoDriver, PARAMS, driver_info, wall_penetration};
 pub use object::{ObjectError, ObjectSpec, Profile};
-pub use snapshot::snapshot_png;
+pub use snapshot::{side_view_png, snapshot_png};
 
 use std::path::{Path, PathBuf};
 use tacdiff_core::driver::{DriverContext, DriverFactory, RobotDriver};

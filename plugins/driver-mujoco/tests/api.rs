@@ -256,3 +256,33 @@ fn exported_scene_loads_in_mujoco_python() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Start and end pictures of a trial are written as PNG.
+#[test]
+fn snapshots_are_written() {
+    let dir = std::env::temp_dir().join(format!("tacdiff-mujoco-snap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["cuboid", "key", "prism"] {
+        let obj = object(name);
+        let mut d = driver_at(name, &in_hole(0.0005, 0.0, -0.002));
+        let start = dir.join(format!("{name}-start.png"));
+        tacdiff_driver_mujoco::snapshot_png(&d, &start, "start").unwrap();
+        let hole = *d.true_hole();
+        let mut imp =
+            Impedance::new(hole * Translation3::new(0.0, 0.0, obj.hole_depth_m), Default::default())
+                .with_axis_stiffness(0.0);
+        run(&mut d, &mut imp, 300, |k, _, s, imp| {
+            if k == 0 {
+                imp.q_rest = s.q;
+                imp.feed_forward_tcp[2] = 10.0;
+            }
+        });
+        let end = dir.join(format!("{name}-end.png"));
+        tacdiff_driver_mujoco::snapshot_png(&d, &end, "end").unwrap();
+        for p in [start, end] {
+            let bytes = std::fs::read(&p).unwrap();
+            assert!(bytes.len() > 1000 && bytes[1..4] == *b"PNG", "{}", p.display());
+        }
+    }
+    println!("pictures in {}", dir.display());
+}
