@@ -63,11 +63,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let med = percentile(&times, 0.5);
         let p99 = percentile(&times, 0.99);
         println!(
-            "{:<8} {:>10.1} {:>10.1} {:>10.1} {:>12.1} {:>8.1} {:>10.3}",
+            "{:<8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>9.1} {:>9.3}",
             name,
             med,
             p99,
             mean,
+            1000.0 / med,
             1000.0 / mean,
             contacts as f64 / ticks as f64,
             d.insertion_depth() * 1e3

@@ -23,6 +23,16 @@ fn main() {
     d.read(&mut s, &mut m).expect("r");
     let mut imp =
         Impedance::new(hole * Translation3::new(0.0, 0.0, obj.hole_depth_m), s.q).with_axis_stiffness(0.0);
+    if let Some(v) = std::env::var("KLIN").ok().and_then(|v| v.parse::<f64>().ok()) {
+        for i in 0..2 {
+            imp.stiffness[i] = v;
+        }
+    }
+    if let Some(v) = std::env::var("KROT").ok().and_then(|v| v.parse::<f64>().ok()) {
+        for i in 3..6 {
+            imp.stiffness[i] = v;
+        }
+    }
     if let Some(v) = std::env::var("DROT").ok().and_then(|v| v.parse::<f64>().ok()) {
         for i in 3..6 {
             imp.damping[i] = v;

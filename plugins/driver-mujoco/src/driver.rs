@@ -99,6 +99,14 @@ pub const PARAMS: &[ParamSpec] = &[
         10.0,
         "F/T sensor: bias random walk on each torque component (std after 1 s); starts at 0 each trial",
     ),
+    ParamSpec::scalar(
+        "ft_lowpass_hz",
+        "Hz",
+        0.0,
+        0.0,
+        500.0,
+        "F/T sensor: first-order low-pass cut-off on the contact wrench (0: off, the raw per-tick mean)",
+    ),
 ];
 
 /// Driver settings (what [`PARAMS`] resolve to).
@@ -122,6 +130,8 @@ pub struct DriverConfig {
     pub ft_drift_force: f64,
     /// F/T bias random-walk rate (torque) [Nm/sqrt(s)].
     pub ft_drift_torque: f64,
+    /// F/T low-pass cut-off [Hz] (0: off).
+    pub ft_lowpass_hz: f64,
 }
 
 impl Default for DriverConfig {
@@ -145,6 +155,7 @@ impl DriverConfig {
             ft_noise_torque_nm: p.scalar("ft_noise_torque_nm"),
             ft_drift_force: p.scalar("ft_drift_force_n_per_sqrt_s"),
             ft_drift_torque: p.scalar("ft_drift_torque_nm_per_sqrt_s"),
+            ft_lowpass_hz: p.scalar("ft_lowpass_hz"),
         }
     }
 
@@ -164,6 +175,7 @@ impl DriverConfig {
             ("ft_noise_torque_nm", self.ft_noise_torque_nm),
             ("ft_drift_force_n_per_sqrt_s", self.ft_drift_force),
             ("ft_drift_torque_nm_per_sqrt_s", self.ft_drift_torque),
+            ("ft_lowpass_hz", self.ft_lowpass_hz),
         ];
         for (n, v) in vals {
             if !(v.is_finite() && v >= 0.0) {
@@ -698,7 +710,13 @@ impl RobotDriver for MujocoDriver {
         }
         self.stage1_done = false;
         self.gravity_fresh = false;
-        self.wrench = acc / SUBSTEPS as f64;
+        let raw = acc / SUBSTEPS as f64;
+        if self.config.ft_lowpass_hz > 0.0 {
+            let a = 1.0 - (-2.0 * PI * self.config.ft_lowpass_hz * PERIOD_S).exp();
+            self.wrench += (raw - self.wrench) * a;
+        } else {
+            self.wrench = raw;
+        }
         self.ticks += 1;
 
         // Sensor model: bias random walk and white noise, drawn once per tick.

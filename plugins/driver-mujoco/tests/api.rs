@@ -286,3 +286,43 @@ fn snapshots_are_written() {
     }
     println!("pictures in {}", dir.display());
 }
+
+/// The optional F/T low-pass smooths the impulsive wall contacts of a sliding peg and keeps the
+/// mean.
+#[test]
+fn ft_lowpass_smooths_and_keeps_the_mean() {
+    let mut stats = Vec::new();
+    for hz in [0.0, 30.0] {
+        let obj = object("cuboid");
+        let hole = nominal_hole();
+        let cfg = tacdiff_driver_mujoco::DriverConfig {
+            ft_lowpass_hz: hz,
+            ..tacdiff_driver_mujoco::DriverConfig::unperturbed()
+        };
+        let mut d = tacdiff_driver_mujoco::MujocoDriver::new(obj.clone(), hole, cfg).unwrap();
+        let q = d
+            .solve_ik(&(hole * Translation3::new(0.0, 0.0, 0.001)), &tacdiff_driver_mujoco::panda::Q_READY)
+            .unwrap();
+        d.start_at(&hole, &q, 0).unwrap();
+        let mut imp =
+            Impedance::new(hole * Translation3::new(0.0, 0.0, obj.hole_depth_m), Default::default())
+                .with_axis_stiffness(0.0);
+        let mut fx = Vec::new();
+        run(&mut d, &mut imp, 1000, |k, _, s, imp| {
+            if k == 0 {
+                imp.q_rest = s.q;
+                imp.feed_forward_tcp[0] = 5.0;
+                imp.feed_forward_tcp[2] = 10.0;
+            }
+            if (150..300).contains(&k) {
+                fx.push(s.external_wrench[0]);
+            }
+        });
+        let mean = fx.iter().sum::<f64>() / fx.len() as f64;
+        let std = (fx.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / fx.len() as f64).sqrt();
+        println!("low-pass {hz} Hz: fx mean {mean:.3} N, std {std:.3} N while sliding (ticks 150..300)");
+        stats.push((mean, std));
+    }
+    assert!(stats[1].1 < 0.5 * stats[0].1, "{stats:?}");
+    assert!((stats[1].0 - stats[0].0).abs() < 0.2 * stats[0].0.abs().max(1.0));
+}
