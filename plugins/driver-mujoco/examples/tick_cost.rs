@@ -2,7 +2,8 @@
 //! with the peg in contact inside the hole: pressed down and sideways against the walls.
 //!
 //! Run: `cargo run --release -p tacdiff-driver-mujoco --example tick_cost [object ...]`
-//! (objects default to cuboid and cyl-s; names are files in trees/objects/).
+//! (objects default to cuboid and cyl-s; names are files in trees/objects/; `--no-prefilter`
+//! turns the exact cylinder-box pre-filter off for comparison).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use std::path::PathBuf;
@@ -24,13 +25,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
     );
     let mut names: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(i) = names.iter().position(|a| a == "--no-prefilter") {
+        names.remove(i);
+        tacdiff_driver_mujoco::prefilter::set_enabled(false);
+        println!("(cylinder-box pre-filter off)");
+    }
     if names.is_empty() {
         names = vec!["cuboid".into(), "cyl-s".into()];
     }
     let ticks = 3000;
     println!(
-        "{:<8} {:>10} {:>10} {:>10} {:>12} {:>8} {:>10}",
-        "object", "median_us", "p99_us", "mean_us", "real_time_x", "contacts", "depth_mm"
+        "{:<8} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}",
+        "object", "median_us", "p99_us", "mean_us", "rt_x_med", "rt_x_mean", "contacts", "depth_mm"
     );
     for name in names {
         let obj = ObjectSpec::from_file(&root.join(format!("{name}.yaml")))?;

@@ -241,6 +241,7 @@ impl MujocoDriver {
     /// Builds the world for `object` with the hole nominally at `hole` (base frame).
     pub fn new(object: ObjectSpec, hole: Pose, config: DriverConfig) -> Result<Self, DriverError> {
         config.check().map_err(setup)?;
+        crate::prefilter::install();
         let xml = scene::scene_xml(&object, &hole, None);
         let model = MjModel::from_xml_string(&xml)
             .map_err(|e| setup(format!("MuJoCo rejected the generated scene: {e:?}")))?;

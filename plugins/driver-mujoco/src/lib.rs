@@ -5,7 +5,9 @@
 //! - [`MujocoDriverFactory`] is the plugin (`driver: {plugin: mujoco}`); it builds a
 //!   [`MujocoDriver`], which implements the core's `RobotDriver` at 1 kHz (4 MuJoCo substeps of
 //!   0.25 ms per tick, stiff contacts: `solref 0.0005 1`, `solimp 0.99 0.999 0.0001`, elliptic
-//!   cone, multi-point CCD for round and mesh pegs).
+//!   cone, multi-point CCD for round and mesh pegs, convex-collision tolerance 1e-10 m). An exact
+//!   separating-axis pre-filter ([`prefilter`]) skips cylinder-box pairs that cannot touch, which
+//!   cuts the round pegs' tick cost about threefold without changing the simulation.
 //! - Like the real Franka, the driver adds gravity compensation g(q) to the commanded torque
 //!   itself (`DriverInfo::adds_gravity == true`); it also enforces the torque (87/12 Nm) and
 //!   torque-rate (1000 Nm/s) limits.
@@ -23,6 +25,7 @@
 pub mod driver;
 pub mod object;
 pub mod panda;
+pub mod prefilter;
 pub mod scene;
 pub mod snapshot;
 pub mod testkit;
