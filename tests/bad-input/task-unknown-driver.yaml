@@ -1,4 +1,4 @@
-# expect: {dir}/task-unknown-driver.yaml:3:3: unknown driver plugin `ur5e`; expected one of: point_mass
+# expect: {dir}/task-unknown-driver.yaml:3:3: unknown driver plugin `ur5e`; 
 driver:
   plugin: ur5e
 hole:

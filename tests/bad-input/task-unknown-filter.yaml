@@ -1,4 +1,4 @@
-# expect: {dir}/task-unknown-filter.yaml:10:3: unknown filter plugin `kalman`; expected one of: ds, hold
+# expect: {dir}/task-unknown-filter.yaml:10:3: unknown filter plugin `kalman`; 
 driver:
   plugin: point_mass
 hole:

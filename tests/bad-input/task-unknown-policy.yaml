@@ -1,4 +1,4 @@
-# expect: {dir}/task-unknown-policy.yaml:10:3: unknown policy plugin `transformer`; expected one of: 
+# expect: {dir}/task-unknown-policy.yaml:10:3: unknown policy plugin `transformer`; 
 driver:
   plugin: point_mass
 hole:

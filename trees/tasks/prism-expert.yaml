@@ -1,0 +1,12 @@
+name: prism-expert
+description: The expert insertion skill on the prism, simulated Panda (MuJoCo), hole perturbed per seed.
+driver:
+  plugin: mujoco
+object: ../objects/prism.yaml
+hole:
+  position_m: [0.5, 0.0, 0.1]
+tree: ../expert-insertion.yaml
+success:
+  depth_m: 0.02
+time_limit_s: 15
+trials: 10
