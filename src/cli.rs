@@ -73,6 +73,12 @@ pub enum Command {
         #[arg(long)]
         dot: bool,
     },
+    /// The simulated scene (MuJoCo): export it, or draw a trial.
+    Sim {
+        /// What to do.
+        #[command(subcommand)]
+        action: SimCommand,
+    },
     /// Reference of every primitive's parameters (units, defaults, ranges) and of the task and tree
     /// schema, generated from the code.
     Primitives {
@@ -82,5 +88,30 @@ pub enum Command {
         /// As Markdown (what doc/reference.md holds).
         #[arg(long)]
         markdown: bool,
+    },
+}
+
+/// `tacdiff sim` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Write the generated MJCF of a task's scene (arm at its start pose, hole at the nominal
+    /// pose), loadable by MuJoCo's own tools.
+    Export {
+        /// A task with `driver: {plugin: mujoco}`.
+        task: PathBuf,
+        /// Output file.
+        #[arg(short, long, default_value = "scene.xml")]
+        out: PathBuf,
+    },
+    /// Run one trial and draw side views (x-z and y-z, in the hole frame) of its start and end.
+    Snapshot {
+        /// A task with an `object`.
+        task: PathBuf,
+        /// Seed (default: the task's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Output folder.
+        #[arg(short, long, default_value = "out/snapshots")]
+        out: PathBuf,
     },
 }

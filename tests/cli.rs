@@ -162,3 +162,13 @@ fn validate_reports_a_missing_file() {
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(text(&out.stderr).trim(), "no/such/task.yaml:1:1: no such file");
 }
+
+#[test]
+fn sim_export_writes_mjcf() {
+    let out = std::env::temp_dir().join(format!("tacdiff-scene-{}.xml", std::process::id()));
+    let r = tacdiff(&["sim", "export", "trees/tasks/cuboid-expert.yaml", "-o", &out.display().to_string()]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let xml = std::fs::read_to_string(&out).expect("written");
+    assert!(xml.contains("<mujoco") && xml.contains("</mujoco>"));
+    let _ = std::fs::remove_file(out);
+}

@@ -3,6 +3,7 @@
 mod plugins;
 mod reference;
 mod run;
+mod sim;
 mod tree;
 mod validate;
 
@@ -31,5 +32,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Plugins { json, load } => plugins::run(json, &load),
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),
+        Command::Sim { action } => match action {
+            crate::cli::SimCommand::Export { task, out } => sim::export(&task, &out),
+            crate::cli::SimCommand::Snapshot { task, seed, out } => sim::snapshot(&task, seed, &out),
+        },
     }
 }

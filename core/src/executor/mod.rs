@@ -68,6 +68,12 @@ pub struct TrialOutcome {
     pub timer: TickTimer,
     /// Policy inferences delivered (virtual time).
     pub inferences: u64,
+    /// TCP pose at the first tick.
+    pub start_pose: Pose,
+    /// TCP pose at the end.
+    pub end_pose: Pose,
+    /// The hole the trial was judged against (the driver's true hole when it knows it).
+    pub judged_hole: Pose,
 }
 
 /// What the executor runs besides its plugins.
@@ -198,6 +204,7 @@ impl Executor {
         let mut reason = EndReason::TimeLimit;
         let mut ticks = 0u64;
         let mut first = true;
+        let mut start_pose = Pose::identity();
         while ticks < limit_ticks {
             let ls = &mut self.loop_state;
             if let Err(e) = self.driver.read(&mut ls.state, &mut ls.model) {
@@ -205,6 +212,7 @@ impl Executor {
                 break;
             }
             if first {
+                start_pose = ls.state.pose;
                 ls.command = Command::hold(ls.state.pose);
                 ls.tau_prev = ls.state.tau_measured
                     - if ls.add_gravity { JointVector::zeros() } else { ls.model.gravity };
@@ -261,6 +269,9 @@ impl Executor {
             goal_error: err.into(),
             timer: ls.timer.clone(),
             inferences: ls.virtual_policy.inferences,
+            start_pose,
+            end_pose: ls.state.pose,
+            judged_hole,
         })
     }
 

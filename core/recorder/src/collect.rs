@@ -1,0 +1,269 @@
+//! [`collect`]: expert trials on worker threads, written in episode order as they finish.
+
+use crate::error::{RecorderError, Result};
+use crate::schema::{DATA_FILE_SIZE_MB, FPS};
+use crate::writer::{DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, LeRobotWriter, ResumeInfo};
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+use tacdiff_core::executor::{EndReason, Trace, TrialOutcome};
+use tacdiff_core::plugin::Registry;
+use tacdiff_core::task::LoadedTask;
+
+/// How to collect.
+#[derive(Clone, Debug)]
+pub struct CollectOptions {
+    /// Episodes the dataset should hold at the end (those already there count).
+    pub episodes: u64,
+    /// Worker threads, each with its own executor (at least 1).
+    pub jobs: usize,
+    /// The task string (default: the task's `name`, else the file name without extension).
+    pub task_label: Option<String>,
+    /// Close a data file past this size [MiB].
+    pub data_file_size_mb: f64,
+}
+
+impl Default for CollectOptions {
+    fn default() -> Self {
+        Self { episodes: 1, jobs: 1, task_label: None, data_file_size_mb: DATA_FILE_SIZE_MB }
+    }
+}
+
+/// Where a collection stands, after each episode written.
+#[derive(Clone, Debug)]
+pub struct Progress {
+    /// Episodes in the dataset now (resumed ones included).
+    pub stored: u64,
+    /// Episodes the dataset will hold at the end.
+    pub target: u64,
+    /// Episodes found already stored when the collection started.
+    pub resumed: u64,
+    /// Successful episodes in the dataset now.
+    pub successes: u64,
+    /// Wall time since the start [s].
+    pub elapsed_s: f64,
+    /// Episodes written per second of wall time in this run.
+    pub episodes_per_s: f64,
+    /// The episode just written.
+    pub last: EpisodeRecord,
+}
+
+impl Progress {
+    /// Success rate of the stored episodes (0 when none).
+    pub fn success_rate(&self) -> f64 {
+        if self.stored == 0 { 0.0 } else { self.successes as f64 / self.stored as f64 }
+    }
+}
+
+/// The result of [`collect`].
+#[derive(Clone, Debug)]
+pub struct CollectSummary {
+    /// The dataset folder.
+    pub out_dir: PathBuf,
+    /// Totals of the finished dataset.
+    pub totals: DatasetTotals,
+    /// What reopening the folder found.
+    pub resume: ResumeInfo,
+    /// Episodes recorded in this run.
+    pub recorded: u64,
+    /// Whether the progress callback stopped the collection early.
+    pub stopped: bool,
+    /// Wall time [s].
+    pub wall_s: f64,
+    /// Robot (simulated) time recorded in this run [s].
+    pub robot_s: f64,
+}
+
+/// Words for why a trial ended.
+pub fn reason_text(r: &EndReason) -> String {
+    match r {
+        EndReason::Success => "success".into(),
+        EndReason::TimeLimit => "time limit".into(),
+        EndReason::TreeFailed => "tree failed".into(),
+        EndReason::TreeEndedShort => "tree ended short of the goal".into(),
+        EndReason::Error(m) => format!("error: {m}"),
+    }
+}
+
+fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The dataset identity of a task: its task string, driver, base seed and a hash of its
+/// settings (the task with overrides applied, less `trials`, `record` and `description`, and the
+/// tree file's text).
+pub fn identity_for(task: &LoadedTask, task_label: Option<&str>) -> DatasetIdentity {
+    let label = task_label.map(str::to_string).or_else(|| task.spec.name.clone()).unwrap_or_else(|| {
+        task.path.file_stem().map_or_else(|| "task".to_string(), |s| s.to_string_lossy().into_owned())
+    });
+    let mut spec = task.spec.clone();
+    spec.trials = 0;
+    spec.record = Default::default();
+    spec.description = None;
+    let mut h = fnv1a(serde_json::to_string(&spec).unwrap_or_default().as_bytes(), 0xcbf2_9ce4_8422_2325);
+    let tree_file = tacdiff_core::tree::load::relative(&task.path, &task.spec.tree);
+    if let Ok(text) = std::fs::read(&tree_file) {
+        h = fnv1a(&text, h);
+    }
+    DatasetIdentity {
+        task: label,
+        robot_type: task.spec.driver.plugin.clone(),
+        fps: FPS,
+        base_seed: task.spec.seed,
+        fingerprint: format!("{h:016x}"),
+    }
+}
+
+enum Msg {
+    Done { k: u64, outcome: TrialOutcome, trace: Trace },
+    Failed(String),
+}
+
+/// Records expert demonstrations of `task` into the LeRobot dataset at `out_dir` until it holds
+/// `options.episodes` episodes. Episode k runs from seed `task.spec.seed + k` on one of
+/// `options.jobs` workers, each with its own registry (from `registry_factory`, plus the task's
+/// plugin libraries) and executor (trace on). Episodes are written in order as they finish,
+/// failures kept and marked. A folder holding part of the same dataset is continued.
+///
+/// `progress` is called on the calling thread after each episode is written; returning
+/// `ControlFlow::Break(())` stops the collection (the episodes written so far make a complete
+/// dataset).
+pub fn collect<F>(
+    task: &LoadedTask,
+    registry_factory: F,
+    out_dir: &Path,
+    options: &CollectOptions,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<CollectSummary>
+where
+    F: Fn() -> Registry + Sync,
+{
+    let started = Instant::now();
+    let meta = DatasetMeta {
+        identity: identity_for(task, options.task_label.as_deref()),
+        data_file_size_mb: options.data_file_size_mb,
+    };
+    let mut writer = LeRobotWriter::open(out_dir, meta)?;
+    let resume = writer.resume_info().clone();
+    let first = writer.next_episode();
+    let target = options.episodes.max(first);
+    let mut successes = writer.episodes().filter(|e| e.success).count() as u64;
+    let next = AtomicU64::new(first);
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = mpsc::channel::<Msg>();
+    let base_seed = task.spec.seed;
+    let task_error = |message: String| RecorderError::Task { path: task.path.clone(), message };
+
+    let mut first_error: Option<RecorderError> = None;
+    let mut recorded = 0u64;
+    let mut robot_s = 0.0;
+    let mut stopped = false;
+    let jobs = options.jobs.max(1).min((target - first).max(1) as usize);
+    std::thread::scope(|s| {
+        if first < target {
+            for _ in 0..jobs {
+                let tx = tx.clone();
+                let (next, stop, factory) = (&next, &stop, &registry_factory);
+                s.spawn(move || {
+                    let mut registry = factory();
+                    for lib in &task.spec.plugins {
+                        let _ = registry.load(&tacdiff_core::tree::load::relative(&task.path, lib));
+                    }
+                    let mut exec = match task.build_executor(&registry, true) {
+                        Ok(e) => e,
+                        Err(d) => {
+                            let _ = tx.send(Msg::Failed(d.to_string()));
+                            return;
+                        }
+                    };
+                    while !stop.load(Ordering::Relaxed) {
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        if k >= target {
+                            return;
+                        }
+                        let seed = base_seed.wrapping_add(k);
+                        let msg = match exec.run_trial(seed) {
+                            Ok(outcome) => Msg::Done { k, outcome, trace: exec.trace().clone() },
+                            Err(e) => Msg::Failed(format!("episode {k} (seed {seed}): {e}")),
+                        };
+                        if tx.send(msg).is_err() {
+                            return;
+                        }
+                    }
+                });
+            }
+        }
+        drop(tx);
+        // Write in episode order; finishes out of order wait in `pending`.
+        let mut pending: BTreeMap<u64, (TrialOutcome, Trace)> = BTreeMap::new();
+        for msg in rx {
+            match msg {
+                Msg::Failed(m) => {
+                    stop.store(true, Ordering::Relaxed);
+                    first_error.get_or_insert_with(|| task_error(m));
+                }
+                Msg::Done { k, outcome, trace } => {
+                    pending.insert(k, (outcome, trace));
+                }
+            }
+            while first_error.is_none() && !stopped {
+                let k = writer.next_episode();
+                let Some((outcome, trace)) = pending.remove(&k) else { break };
+                let reason = reason_text(&outcome.reason);
+                let input = EpisodeInput {
+                    trace: &trace,
+                    seed: outcome.seed,
+                    success: outcome.success,
+                    reason: &reason,
+                    duration_s: outcome.time_s,
+                };
+                match writer.append_episode(&input) {
+                    Ok(rec) => {
+                        recorded += 1;
+                        robot_s += outcome.time_s;
+                        successes += u64::from(rec.success);
+                        let elapsed_s = started.elapsed().as_secs_f64();
+                        let p = Progress {
+                            stored: writer.next_episode(),
+                            target,
+                            resumed: first,
+                            successes,
+                            elapsed_s,
+                            episodes_per_s: if elapsed_s > 0.0 { recorded as f64 / elapsed_s } else { 0.0 },
+                            last: rec,
+                        };
+                        if progress(&p).is_break() {
+                            stopped = true;
+                            stop.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    Err(e) => {
+                        stop.store(true, Ordering::Relaxed);
+                        first_error = Some(e);
+                    }
+                }
+            }
+        }
+    });
+    if let Some(e) = first_error {
+        // The episodes written so far stay staged; a rerun continues after them.
+        return Err(e);
+    }
+    let totals = writer.finish()?;
+    Ok(CollectSummary {
+        out_dir: out_dir.to_path_buf(),
+        totals,
+        resume,
+        recorded,
+        stopped,
+        wall_s: started.elapsed().as_secs_f64(),
+        robot_s,
+    })
+}

@@ -1,0 +1,27 @@
+//! Demonstration recording for tacdiff: expert trials at 1 kHz written as LeRobot v3.0 datasets
+//! (Parquet), read back, and plotted.
+//!
+//! - [`LeRobotWriter`] writes the dataset one episode at a time, crash-safe and resumable.
+//! - [`collect`] runs a task's trials on worker threads and writes them in episode order.
+//! - [`read_summary`] and [`read_episode`] read a dataset back; [`plot_episode`] draws one.
+//!
+//! The layout and the columns are described in this crate's `README.md`.
+#![warn(missing_docs)]
+
+mod collect;
+mod error;
+mod plot;
+mod read;
+pub mod schema;
+mod stats;
+mod writer;
+
+pub use collect::{CollectOptions, CollectSummary, Progress, collect, identity_for, reason_text};
+pub use error::{RecorderError, Result};
+pub use plot::{Phase, phases, plot_episode, plot_frames, register_font};
+pub use read::{DatasetSummary, EpisodeFrames, EpisodeSummary, read_episode, read_summary};
+pub use stats::FeatureStats;
+pub use writer::{
+    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, KV_DATASET, KV_EPISODE,
+    KV_EPISODES, LeRobotWriter, ResumeInfo, STAGING_DIR, data_file_path, folder_size,
+};

@@ -1,0 +1,277 @@
+//! [`plot_episode`]: one episode's 24 signals against time, primitive phases shaded.
+
+use crate::error::{RecorderError, Result};
+use crate::read::{EpisodeFrames, read_episode};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Registers the embedded font as `sans-serif` once; plotters draws no text without it.
+pub fn register_font() -> Result<(), String> {
+    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+    DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| "the embedded font could not be read".to_string())
+    })
+    .clone()
+}
+
+const WIDTH: u32 = 1800;
+const HEIGHT: u32 = 1600;
+const HEADER: u32 = 110;
+const AXIS: [RGBColor; 3] = [RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(31, 119, 180)];
+const PHASE: [RGBColor; 8] = [
+    RGBColor(255, 187, 120),
+    RGBColor(174, 199, 232),
+    RGBColor(152, 223, 138),
+    RGBColor(255, 152, 150),
+    RGBColor(197, 176, 213),
+    RGBColor(196, 156, 148),
+    RGBColor(247, 182, 210),
+    RGBColor(219, 219, 141),
+];
+
+/// A contiguous run of one primitive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    /// Its label.
+    pub label: String,
+    /// Start [s].
+    pub start_s: f64,
+    /// End [s].
+    pub end_s: f64,
+    /// Colour slot (same label, same slot).
+    pub slot: usize,
+}
+
+/// The runs of equal primitive labels, with a colour slot per distinct label.
+pub fn phases(f: &EpisodeFrames) -> (Vec<Phase>, Vec<String>) {
+    let mut labels: Vec<String> = Vec::new();
+    let mut out: Vec<Phase> = Vec::new();
+    let dt = if f.time_s.len() > 1 { f64::from(f.time_s[1] - f.time_s[0]) } else { 1e-3 };
+    for (t, p) in f.time_s.iter().zip(&f.primitive) {
+        let t = f64::from(*t);
+        match out.last_mut() {
+            Some(last) if &last.label == p => last.end_s = t + dt,
+            _ => {
+                let slot = labels.iter().position(|l| l == p).unwrap_or_else(|| {
+                    labels.push(p.clone());
+                    labels.len() - 1
+                });
+                out.push(Phase { label: p.clone(), start_s: t, end_s: t + dt, slot });
+            }
+        }
+    }
+    (out, labels)
+}
+
+struct Panel<'a> {
+    title: &'a str,
+    left: (&'a str, &'a [&'a str; 3]),
+    right: (&'a str, &'a [&'a str; 3]),
+    /// Columns into the frame's 24 values (18 observation, then 6 action).
+    left_cols: [usize; 3],
+    right_cols: [usize; 3],
+}
+
+fn value(f: &EpisodeFrames, i: usize, c: usize) -> f64 {
+    if c < 18 { f64::from(f.state[i][c]) } else { f64::from(f.action[i][c - 18]) }
+}
+
+fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for i in 0..f.time_s.len() {
+        for &c in cols {
+            let v = value(f, i, c);
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-12 { 0.08 * span } else { lo.abs().max(1e-3) * 0.5 };
+    (lo - pad, hi + pad)
+}
+
+type PlotErr = Box<dyn std::error::Error>;
+
+fn draw_panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    f: &EpisodeFrames,
+    phases: &[Phase],
+    p: &Panel<'_>,
+    last: bool,
+) -> std::result::Result<(), PlotErr> {
+    let t0 = f.time_s.first().map_or(0.0, |t| f64::from(*t));
+    let t1 = f.time_s.last().map_or(1.0, |t| f64::from(*t)).max(t0 + 1e-3);
+    let (l0, l1) = range(f, &p.left_cols);
+    let (r0, r1) = range(f, &p.right_cols);
+    let mut chart = ChartBuilder::on(area)
+        .caption(p.title, ("sans-serif", 24))
+        .margin_left(10)
+        .margin_right(10)
+        .margin_top(4)
+        .x_label_area_size(if last { 50 } else { 28 })
+        .y_label_area_size(95)
+        .right_y_label_area_size(95)
+        .build_cartesian_2d(t0..t1, l0..l1)?
+        .set_secondary_coord(t0..t1, r0..r1);
+    for ph in phases {
+        let c = PHASE[ph.slot % PHASE.len()];
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(ph.start_s.max(t0), l0), (ph.end_s.min(t1), l1)],
+            c.mix(0.45).filled(),
+        )))?;
+    }
+    chart
+        .configure_mesh()
+        .x_desc(if last { "time [s]" } else { "" })
+        .y_desc(p.left.0)
+        .label_style(("sans-serif", 17))
+        .axis_desc_style(("sans-serif", 19))
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.12))
+        .x_labels(12)
+        .y_labels(6)
+        .draw()?;
+    chart
+        .configure_secondary_axes()
+        .y_desc(p.right.0)
+        .label_style(("sans-serif", 17))
+        .axis_desc_style(("sans-serif", 19))
+        .y_labels(6)
+        .draw()?;
+    let n = f.time_s.len();
+    let step = (n / 6000).max(1);
+    for k in 0..3 {
+        let color = AXIS[k];
+        let pts: Vec<(f64, f64)> =
+            (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.left_cols[k]))).collect();
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
+            .label(p.left.1[k])
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3)));
+    }
+    for k in 0..3 {
+        let color = AXIS[k];
+        let pts: Vec<(f64, f64)> =
+            (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.right_cols[k]))).collect();
+        chart
+            .draw_secondary_series(DashedLineSeries::new(pts, 7, 5, color.stroke_width(2)))?
+            .label(p.right.1[k])
+            .legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (11, 0)], color.stroke_width(3))
+                    + PathElement::new(vec![(18, 0), (30, 0)], color.stroke_width(3))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font(("sans-serif", 16))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .legend_area_size(36)
+        .draw()?;
+    Ok(())
+}
+
+fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
+    let root = BitMapBackend::new(png, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (header, body) = root.split_vertically(HEADER);
+    let (phases, labels) = phases(f);
+    let duration = f.time_s.last().map_or(0.0, |t| f64::from(*t));
+    let title = format!(
+        "Episode {}{} - {} - {} frames at 1 kHz, {:.3} s",
+        f.episode_index,
+        f.seed.map_or(String::new(), |s| format!(" (seed {s})")),
+        if f.success { "success" } else { "failure" },
+        f.time_s.len(),
+        duration
+    );
+    header.draw_text(&title, &("sans-serif", 30).into_text_style(&header), (20, 12))?;
+    let style = ("sans-serif", 19).into_text_style(&header);
+    let mut x = 20i32;
+    let y = 62i32;
+    header.draw_text("phases:", &style, (x, y))?;
+    x += 85;
+    for (slot, label) in labels.iter().enumerate() {
+        let c = PHASE[slot % PHASE.len()];
+        header.draw(&Rectangle::new([(x, y - 2), (x + 34, y + 20)], c.mix(0.45).filled()))?;
+        header.draw(&Rectangle::new([(x, y - 2), (x + 34, y + 20)], BLACK.mix(0.3)))?;
+        header.draw_text(label, &style, (x + 42, y))?;
+        let (w, _) = header.estimate_text_size(label, &style)?;
+        x += 42 + w as i32 + 28;
+    }
+    let key = "lines: x red, y green, z blue; forces / linear solid (left axis), torques / angular dashed (right axis)";
+    let (kw, _) = header.estimate_text_size(key, &style)?;
+    let key_x = (WIDTH as i32 - kw as i32 - 20).max(x);
+    header.draw_text(key, &style.color(&BLACK.mix(0.7)), (key_x, 18))?;
+    let panels = body.split_evenly((4, 1));
+    let defs = [
+        Panel {
+            title: "External wrench (observation)",
+            left: ("force [N]", &["f_ext_x", "f_ext_y", "f_ext_z"]),
+            right: ("torque [Nm]", &["tau_ext_x", "tau_ext_y", "tau_ext_z"]),
+            left_cols: [0, 1, 2],
+            right_cols: [3, 4, 5],
+        },
+        Panel {
+            title: "Internal wrench (observation)",
+            left: ("force [N]", &["f_in_x", "f_in_y", "f_in_z"]),
+            right: ("torque [Nm]", &["tau_in_x", "tau_in_y", "tau_in_z"]),
+            left_cols: [6, 7, 8],
+            right_cols: [9, 10, 11],
+        },
+        Panel {
+            title: "End-effector twist (observation)",
+            left: ("velocity [m/s]", &["v_x", "v_y", "v_z"]),
+            right: ("angular velocity [rad/s]", &["omega_x", "omega_y", "omega_z"]),
+            left_cols: [12, 13, 14],
+            right_cols: [15, 16, 17],
+        },
+        Panel {
+            title: "Action: feed-forward wrench",
+            left: ("force [N]", &["f_x", "f_y", "f_z"]),
+            right: ("torque [Nm]", &["tau_x", "tau_y", "tau_z"]),
+            left_cols: [18, 19, 20],
+            right_cols: [21, 22, 23],
+        },
+    ];
+    for (i, (area, p)) in panels.iter().zip(&defs).enumerate() {
+        draw_panel(area, f, &phases, p, i == defs.len() - 1)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Draws episode `episode` of the dataset at `dataset_dir` into a PNG: external wrench, internal
+/// wrench, twist and action against time, the primitive phases shaded with a legend.
+pub fn plot_episode(dataset_dir: &Path, episode: u64, png_path: &Path) -> Result<()> {
+    let frames = read_episode(dataset_dir, episode)?;
+    plot_frames(&frames, png_path)
+}
+
+/// Draws already-read frames into a PNG (see [`plot_episode`]).
+pub fn plot_frames(frames: &EpisodeFrames, png_path: &Path) -> Result<()> {
+    let plot_err = |message: String| RecorderError::Plot { path: png_path.to_path_buf(), message };
+    if frames.time_s.is_empty() {
+        return Err(plot_err(format!("episode {} has no frames", frames.episode_index)));
+    }
+    register_font().map_err(plot_err)?;
+    if let Some(parent) = png_path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(crate::error::io(parent))?;
+    }
+    draw(frames, png_path).map_err(|e| plot_err(e.to_string()))
+}

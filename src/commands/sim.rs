@@ -1,0 +1,61 @@
+//! `tacdiff sim`: the simulated scene of a task as MJCF, and pictures of a trial.
+
+use super::report;
+use std::path::Path;
+use std::process::ExitCode;
+use tacdiff_core::task::load_task;
+use tacdiff_driver_mujoco::{ObjectSpec, export_scene, side_view_png};
+
+/// Writes the generated MJCF of a MuJoCo task.
+pub fn export(task: &Path, out: &Path) -> Result<ExitCode, String> {
+    let (mut registry, _) = crate::registry::registry();
+    let t = match load_task(task, &[], &mut registry) {
+        Ok(t) => t,
+        Err(d) => return Ok(report(&d)),
+    };
+    if t.spec.driver.plugin != "mujoco" {
+        return Err(format!(
+            "{}: `sim export` needs a task with `driver: {{plugin: mujoco}}`",
+            task.display()
+        ));
+    }
+    let object =
+        t.object_file.as_ref().ok_or_else(|| format!("{}: the task names no `object`", task.display()))?;
+    let xml = export_scene(object, &t.hole, &t.driver_params).map_err(|e| e.to_string())?;
+    std::fs::write(out, xml).map_err(|e| format!("{}: {e}", out.display()))?;
+    println!(
+        "wrote {} (load it with MuJoCo: python -m mujoco.viewer --mjcf={})",
+        out.display(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs one trial and draws side views of its start and end.
+pub fn snapshot(task: &Path, seed: Option<u64>, dir: &Path) -> Result<ExitCode, String> {
+    let (mut registry, _) = crate::registry::registry();
+    let t = match load_task(task, &[], &mut registry) {
+        Ok(t) => t,
+        Err(d) => return Ok(report(&d)),
+    };
+    let object_file =
+        t.object_file.as_ref().ok_or_else(|| format!("{}: the task names no `object`", task.display()))?;
+    let object = ObjectSpec::from_file(object_file).map_err(|e| e.to_string())?;
+    let mut exec = t.build_executor(&registry, false).map_err(|d| d.to_string())?;
+    let seed = seed.unwrap_or(t.spec.seed);
+    let out = exec.run_trial(seed).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let verdict = if out.success { "success" } else { "failure" };
+    for (name, pose, when) in [("start", out.start_pose, "start"), ("end", out.end_pose, "end")] {
+        let path = dir.join(format!("seed-{seed}-{name}.png"));
+        let local = out.judged_hole.inverse() * pose;
+        let title = format!(
+            "{} seed {seed}, {when} (t = {:.2} s, {verdict})",
+            object.name,
+            if name == "start" { 0.0 } else { out.time_s }
+        );
+        side_view_png(&object, &local, &path, &title).map_err(|e| e.to_string())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
