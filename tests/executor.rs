@@ -231,3 +231,94 @@ fn steady_ticks_do_not_allocate() {
     let per_tick = (allocations() - before) as f64 / 2000.0;
     assert_eq!(per_tick, 0.0, "{per_tick} allocations per tick");
 }
+
+/// The point mass as if it were a real robot: `read` waits for the next 1 ms tick of a wall clock
+/// and the driver says it is not simulated, so the executor runs the policy on its own thread.
+struct Paced {
+    inner: Box<dyn tacdiff_core::driver::RobotDriver>,
+    info: tacdiff_core::driver::DriverInfo,
+    next: Option<std::time::Instant>,
+}
+
+impl tacdiff_core::driver::RobotDriver for Paced {
+    fn info(&self) -> &tacdiff_core::driver::DriverInfo {
+        &self.info
+    }
+    fn start_trial(
+        &mut self,
+        seed: u64,
+    ) -> Result<tacdiff_core::driver::TrialSetup, tacdiff_core::driver::DriverError> {
+        self.next = None;
+        self.inner.start_trial(seed)
+    }
+    fn read(
+        &mut self,
+        s: &mut RobotState,
+        m: &mut RobotModel,
+    ) -> Result<(), tacdiff_core::driver::DriverError> {
+        let now = std::time::Instant::now();
+        let next = *self.next.get_or_insert(now);
+        while std::time::Instant::now() < next {
+            std::hint::spin_loop();
+        }
+        self.next = Some(next + std::time::Duration::from_millis(1));
+        self.inner.read(s, m)
+    }
+    fn write(
+        &mut self,
+        tau: &tacdiff_core::spatial::JointVector,
+    ) -> Result<(), tacdiff_core::driver::DriverError> {
+        self.inner.write(tau)
+    }
+}
+
+#[test]
+fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
+    use tacdiff_core::driver::DriverFactory;
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
+    let tree = dir.join("policy-only.yaml");
+    std::fs::write(&tree, "root:\n  action: {primitive: policy_insert}\n").expect("write tree");
+    let body = diffusion_task("")
+        .replace(&trees().join("diffusion-insertion.yaml").display().to_string(), &tree.display().to_string())
+        .replace("time_limit_s: 3", "time_limit_s: 0.3");
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let ctx = tacdiff_core::driver::DriverContext { object_file: None, hole: task.hole, seed: 0 };
+    let inner =
+        tacdiff_driver_point_mass::PointMassFactory.create(&task.driver_params, &ctx).expect("driver");
+    let mut info = inner.info().clone();
+    info.simulated = false;
+    let driver = Box::new(Paced { inner, info, next: None });
+    let policy = reg
+        .policy("push")
+        .expect("push policy")
+        .create(task.policy_params.as_ref().expect("params"))
+        .expect("policy");
+    let filter = reg.filter("ds").expect("ds").create(&task.filter_params).expect("filter");
+    let signals = Arc::new(tacdiff_core::script::Signals::default());
+    let engine = tacdiff_core::script::ScriptEngine::new(signals.clone(), Default::default());
+    let tree = tacdiff_core::tree::TreeRuntime::build(task.tree.clone(), &reg, &engine).expect("tree");
+    let config = tacdiff_core::executor::ExecutorConfig {
+        time_limit_s: 0.3,
+        hole: task.hole,
+        success: task.spec.success.clone(),
+        policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
+        record_trace: true,
+        budget_ns: 1_000_000,
+    };
+    let mut exec =
+        tacdiff_core::executor::Executor::new(driver, tree, filter, Some(policy), None, signals, config);
+    let started = std::time::Instant::now();
+    let out = exec.run_trial(0).expect("runs");
+    let wall = started.elapsed().as_secs_f64();
+    assert_eq!(out.ticks, 300);
+    assert!(wall >= 0.29, "the driver paces the loop: {wall} s for 300 ticks");
+    // The thread ran the policy many times, and its output reached the feed-forward.
+    assert!(calls.load(std::sync::atomic::Ordering::Relaxed) > 10);
+    let last = exec.trace().rows.last().map(|r| r.feed_forward[2]).unwrap_or(0.0);
+    assert!((last - 8.0).abs() < 0.1, "F_ff settled at {last}");
+    // And the executor got the policy back after the trial.
+    let again = exec.run_trial(1).expect("runs again");
+    assert_eq!(again.ticks, 300);
+}
