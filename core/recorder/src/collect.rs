@@ -2,7 +2,9 @@
 
 use crate::error::{RecorderError, Result};
 use crate::schema::{DATA_FILE_SIZE_MB, FPS};
-use crate::writer::{DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, LeRobotWriter, ResumeInfo};
+use crate::writer::{
+    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, LeRobotWriter, ResumeInfo,
+};
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -122,7 +124,7 @@ pub fn identity_for(task: &LoadedTask, task_label: Option<&str>) -> DatasetIdent
 }
 
 enum Msg {
-    Done { k: u64, outcome: TrialOutcome, trace: Trace },
+    Done { k: u64, outcome: Box<TrialOutcome>, trace: Trace },
     Failed(String),
 }
 
@@ -190,7 +192,9 @@ where
                         }
                         let seed = base_seed.wrapping_add(k);
                         let msg = match exec.run_trial(seed) {
-                            Ok(outcome) => Msg::Done { k, outcome, trace: exec.trace().clone() },
+                            Ok(outcome) => {
+                                Msg::Done { k, outcome: Box::new(outcome), trace: exec.trace().clone() }
+                            }
                             Err(e) => Msg::Failed(format!("episode {k} (seed {seed}): {e}")),
                         };
                         if tx.send(msg).is_err() {
@@ -202,7 +206,7 @@ where
         }
         drop(tx);
         // Write in episode order; finishes out of order wait in `pending`.
-        let mut pending: BTreeMap<u64, (TrialOutcome, Trace)> = BTreeMap::new();
+        let mut pending: BTreeMap<u64, (Box<TrialOutcome>, Trace)> = BTreeMap::new();
         for msg in rx {
             match msg {
                 Msg::Failed(m) => {

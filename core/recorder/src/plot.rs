@@ -99,8 +99,31 @@ fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64) {
         return (-1.0, 1.0);
     }
     let span = hi - lo;
-    let pad = if span > 1e-12 { 0.08 * span } else { lo.abs().max(1e-3) * 0.5 };
+    let pad = if span > 1e-12 * lo.abs().max(1.0) {
+        0.08 * span
+    } else if lo != 0.0 {
+        0.5 * lo.abs()
+    } else {
+        1.0
+    };
     (lo - pad, hi + pad)
+}
+
+/// A tick label: up to four significant digits, no `-0`.
+fn tick(v: &f64) -> String {
+    let v = *v;
+    if v.abs() < 1e-12 {
+        return "0".into();
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
+    let s = format!("{v:.digits$}");
+    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
+    if s == "-0" { "0".into() } else { s }
+}
+
+fn tick_t(v: &f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 type PlotErr = Box<dyn std::error::Error>;
@@ -143,6 +166,8 @@ fn draw_panel(
         .bold_line_style(BLACK.mix(0.12))
         .x_labels(12)
         .y_labels(6)
+        .x_label_formatter(&tick_t)
+        .y_label_formatter(&tick)
         .draw()?;
     chart
         .configure_secondary_axes()
@@ -150,11 +175,11 @@ fn draw_panel(
         .label_style(("sans-serif", 17))
         .axis_desc_style(("sans-serif", 19))
         .y_labels(6)
+        .y_label_formatter(&tick)
         .draw()?;
     let n = f.time_s.len();
     let step = (n / 6000).max(1);
-    for k in 0..3 {
-        let color = AXIS[k];
+    for (k, &color) in AXIS.iter().enumerate() {
         let pts: Vec<(f64, f64)> =
             (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.left_cols[k]))).collect();
         chart
@@ -162,8 +187,7 @@ fn draw_panel(
             .label(p.left.1[k])
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3)));
     }
-    for k in 0..3 {
-        let color = AXIS[k];
+    for (k, &color) in AXIS.iter().enumerate() {
         let pts: Vec<(f64, f64)> =
             (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.right_cols[k]))).collect();
         chart

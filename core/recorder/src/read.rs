@@ -103,7 +103,9 @@ fn ints(batches: &[RecordBatch], name: &str, path: &Path) -> Result<Option<Vec<u
     for b in batches {
         let Some(c) = b.column_by_name(name) else { return Ok(None) };
         match c.data_type() {
-            DataType::Int64 => out.extend(c.as_primitive::<Int64Type>().iter().map(|v| v.unwrap_or(0) as u64)),
+            DataType::Int64 => {
+                out.extend(c.as_primitive::<Int64Type>().iter().map(|v| v.unwrap_or(0) as u64))
+            }
             DataType::UInt64 => out.extend(c.as_primitive::<UInt64Type>().iter().map(|v| v.unwrap_or(0))),
             t => return Err(invalid(path, format!("column `{name}` is {t}, not an integer"))),
         }
@@ -172,13 +174,15 @@ pub fn read_summary(dir: &Path) -> Result<DatasetSummary> {
             format!("codebase_version {codebase_version}: only the v3.0 layout is read"),
         ));
     }
-    let fps = info.get("fps").and_then(|v| v.as_u64()).ok_or_else(|| invalid(&info_path, "no integer `fps`"))?;
+    let fps =
+        info.get("fps").and_then(|v| v.as_u64()).ok_or_else(|| invalid(&info_path, "no integer `fps`"))?;
     let total_frames = info.get("total_frames").and_then(|v| v.as_u64()).unwrap_or(0);
     let robot_type = str_of("robot_type").unwrap_or_default();
 
     let tasks_path = dir.join("meta/tasks.parquet");
     let tasks = if tasks_path.is_file() {
-        strings(&read_all(&tasks_path)?, "task").ok_or_else(|| invalid(&tasks_path, "no string column `task`"))?
+        strings(&read_all(&tasks_path)?, "task")
+            .ok_or_else(|| invalid(&tasks_path, "no string column `task`"))?
     } else {
         Vec::new()
     };
@@ -232,14 +236,11 @@ pub fn read_summary(dir: &Path) -> Result<DatasetSummary> {
         }
     }
     episodes.sort_by_key(|e| e.episode_index);
-    let mut data_files: Vec<PathBuf> = episodes
-        .iter()
-        .map(|e| data_file_path(dir, e.chunk_index, e.file_index))
-        .collect();
+    let mut data_files: Vec<PathBuf> =
+        episodes.iter().map(|e| data_file_path(dir, e.chunk_index, e.file_index)).collect();
     data_files.dedup();
-    let staged = std::fs::read_dir(dir.join(STAGING_DIR)).map_or(0, |d| {
-        d.flatten().filter(|e| e.path().extension().is_some_and(|x| x == "parquet")).count()
-    });
+    let staged = std::fs::read_dir(dir.join(STAGING_DIR))
+        .map_or(0, |d| d.flatten().filter(|e| e.path().extension().is_some_and(|x| x == "parquet")).count());
     Ok(DatasetSummary {
         dir: dir.to_path_buf(),
         info,
@@ -258,11 +259,14 @@ pub fn read_summary(dir: &Path) -> Result<DatasetSummary> {
 fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<EpisodeFrames> {
     let mut f = EpisodeFrames { episode_index: episode, ..Default::default() };
     for b in batches {
-        let col = |name: &str| b.column_by_name(name).ok_or_else(|| invalid(path, format!("no column `{name}`")));
+        let col =
+            |name: &str| b.column_by_name(name).ok_or_else(|| invalid(path, format!("no column `{name}`")));
         let eps = col(col::EPISODE_INDEX)?;
-        let eps = eps.as_primitive_opt::<Int64Type>().ok_or_else(|| invalid(path, "episode_index is not int64"))?;
+        let eps =
+            eps.as_primitive_opt::<Int64Type>().ok_or_else(|| invalid(path, "episode_index is not int64"))?;
         let ts = col(col::TIMESTAMP)?;
-        let ts = ts.as_primitive_opt::<Float32Type>().ok_or_else(|| invalid(path, "timestamp is not float32"))?;
+        let ts =
+            ts.as_primitive_opt::<Float32Type>().ok_or_else(|| invalid(path, "timestamp is not float32"))?;
         let list = |name: &str, n: usize| -> Result<Vec<f32>> {
             let c = col(name)?;
             let l = c
@@ -278,7 +282,8 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
         };
         let state = list(col::STATE, OBSERVATION_LEN)?;
         let action = list(col::ACTION, ACTION_LEN)?;
-        let prim = strings(std::slice::from_ref(b), col::PRIMITIVE).unwrap_or_else(|| vec![String::new(); b.num_rows()]);
+        let prim = strings(std::slice::from_ref(b), col::PRIMITIVE)
+            .unwrap_or_else(|| vec![String::new(); b.num_rows()]);
         let success = bools(std::slice::from_ref(b), col::SUCCESS);
         for i in 0..b.num_rows() {
             if eps.value(i) as u64 != episode {
@@ -316,7 +321,9 @@ pub fn read_episode(dir: &Path, episode: u64) -> Result<EpisodeFrames> {
     let rg = summary
         .episodes
         .iter()
-        .filter(|e| e.chunk_index == ep.chunk_index && e.file_index == ep.file_index && e.episode_index < episode)
+        .filter(|e| {
+            e.chunk_index == ep.chunk_index && e.file_index == ep.file_index && e.episode_index < episode
+        })
         .count();
     let (_, row_groups) = footer(&path)?;
     let mut frames = if rg < row_groups {
@@ -330,7 +337,11 @@ pub fn read_episode(dir: &Path, episode: u64) -> Result<EpisodeFrames> {
     if frames.time_s.len() as u64 != ep.length {
         return Err(invalid(
             &path,
-            format!("episode {episode}: {} frames where the episodes file lists {}", frames.time_s.len(), ep.length),
+            format!(
+                "episode {episode}: {} frames where the episodes file lists {}",
+                frames.time_s.len(),
+                ep.length
+            ),
         ));
     }
     frames.episode_index = episode;

@@ -20,8 +20,24 @@ pub const ACTION_LEN: usize = 6;
 
 /// Names of the 18 observation values, in the reference order.
 pub const OBSERVATION_NAMES: [&str; OBSERVATION_LEN] = [
-    "f_ext_x", "f_ext_y", "f_ext_z", "tau_ext_x", "tau_ext_y", "tau_ext_z", "f_in_x", "f_in_y", "f_in_z",
-    "tau_in_x", "tau_in_y", "tau_in_z", "v_x", "v_y", "v_z", "omega_x", "omega_y", "omega_z",
+    "f_ext_x",
+    "f_ext_y",
+    "f_ext_z",
+    "tau_ext_x",
+    "tau_ext_y",
+    "tau_ext_z",
+    "f_in_x",
+    "f_in_y",
+    "f_in_z",
+    "tau_in_x",
+    "tau_in_y",
+    "tau_in_z",
+    "v_x",
+    "v_y",
+    "v_z",
+    "omega_x",
+    "omega_y",
+    "omega_z",
 ];
 
 /// Names of the 6 action values (the feed-forward wrench, TCP frame).
@@ -129,11 +145,7 @@ pub mod ep_col {
 pub fn episodes_schema() -> SchemaRef {
     Arc::new(Schema::new(vec![
         Field::new(ep_col::EPISODE_INDEX, DataType::Int64, false),
-        Field::new(
-            ep_col::TASKS,
-            DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))),
-            false,
-        ),
+        Field::new(ep_col::TASKS, DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))), false),
         Field::new(ep_col::LENGTH, DataType::Int64, false),
         Field::new(ep_col::DATA_CHUNK, DataType::Int64, false),
         Field::new(ep_col::DATA_FILE, DataType::Int64, false),

@@ -22,13 +22,7 @@ impl FeatureStats {
     /// Empty statistics of width `n` (min and max read 0 until a sample arrives, so that the
     /// JSON form never holds infinities).
     pub fn new(n: usize) -> Self {
-        Self {
-            count: 0,
-            min: vec![0.0; n],
-            max: vec![0.0; n],
-            mean: vec![0.0; n],
-            m2: vec![0.0; n],
-        }
+        Self { count: 0, min: vec![0.0; n], max: vec![0.0; n], mean: vec![0.0; n], m2: vec![0.0; n] }
     }
 
     /// Adds one sample; skipped when any value is not finite.
@@ -77,7 +71,8 @@ impl FeatureStats {
 
     /// The `meta/stats.json` entry: lists of min, max, mean, std and count (`[N]`).
     pub fn to_json(&self) -> Value {
-        let finite = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| if x.is_finite() { *x } else { 0.0 }).collect() };
+        let finite =
+            |v: &[f64]| -> Vec<f64> { v.iter().map(|x| if x.is_finite() { *x } else { 0.0 }).collect() };
         json!({
             "min": finite(&self.min),
             "max": finite(&self.max),

@@ -244,14 +244,10 @@ pub(crate) fn read_row_group(path: &Path, row_group: usize) -> Result<Vec<Record
     reader.map(|b| b.map_err(arrow(path))).collect()
 }
 
-fn kv_json<T: for<'de> Deserialize<'de>>(
-    kv: &HashMap<String, String>,
-    key: &str,
-    path: &Path,
-) -> Result<T> {
-    let text = kv.get(key).ok_or_else(|| {
-        invalid(path, format!("no `{key}` footer entry: not written by tacdiff-recorder"))
-    })?;
+fn kv_json<T: for<'de> Deserialize<'de>>(kv: &HashMap<String, String>, key: &str, path: &Path) -> Result<T> {
+    let text = kv
+        .get(key)
+        .ok_or_else(|| invalid(path, format!("no `{key}` footer entry: not written by tacdiff-recorder")))?;
     serde_json::from_str(text).map_err(json(path))
 }
 
@@ -570,7 +566,8 @@ impl LeRobotWriter {
                 std::fs::remove_file(&path).map_err(io(&path))?;
                 continue;
             }
-            let got = if accepting && k == next { self.read_staged(&path, next).ok().flatten() } else { None };
+            let got =
+                if accepting && k == next { self.read_staged(&path, next).ok().flatten() } else { None };
             match got {
                 Some((rec, batches)) => {
                     self.append_batches(rec, &batches)?;
@@ -730,7 +727,12 @@ impl LeRobotWriter {
             }
             stats.insert(name.to_string(), s.to_json());
         }
-        write_parquet_atomic(&meta_dir.join("tasks.parquet"), tasks_schema(), &[self.tasks_batch()?], vec![])?;
+        write_parquet_atomic(
+            &meta_dir.join("tasks.parquet"),
+            tasks_schema(),
+            &[self.tasks_batch()?],
+            vec![],
+        )?;
         let ep_path = meta_dir.join("episodes/chunk-000/file-000.parquet");
         let ep_batch = episodes_batch(&self.done, &self.meta.identity.task, &ep_path)?;
         let kv = vec![KeyValue::new(KV_DATASET.to_string(), self.identity_json(&ep_path)?)];
@@ -779,8 +781,8 @@ fn episodes_batch(records: &[EpisodeRecord], task: &str, path: &Path) -> Result<
     let i64s = |f: &dyn Fn(&EpisodeRecord) -> u64| -> ArrayRef {
         Arc::new(Int64Array::from(records.iter().map(|r| f(r) as i64).collect::<Vec<_>>()))
     };
-    let mut tasks = ListBuilder::new(StringBuilder::new())
-        .with_field(Arc::new(Field::new("item", DataType::Utf8, true)));
+    let mut tasks =
+        ListBuilder::new(StringBuilder::new()).with_field(Arc::new(Field::new("item", DataType::Utf8, true)));
     for _ in records {
         tasks.values().append_value(task);
         tasks.append(true);
@@ -807,4 +809,5 @@ fn episodes_batch(records: &[EpisodeRecord], task: &str, path: &Path) -> Result<
 }
 
 /// Column names the episodes file must have (checked by readers).
-pub(crate) const EPISODE_COLUMNS: [&str; 4] = [ep_col::EPISODE_INDEX, ep_col::LENGTH, ep_col::DATA_CHUNK, ep_col::DATA_FILE];
+pub(crate) const EPISODE_COLUMNS: [&str; 4] =
+    [ep_col::EPISODE_INDEX, ep_col::LENGTH, ep_col::DATA_CHUNK, ep_col::DATA_FILE];

@@ -1,0 +1,292 @@
+//! The recorder on real expert runs of the point-mass driver: layout, values, resume after a
+//! crash, data-file roll-over, plots, bad input, and (when `.runtime/py/venv` exists) a read-back
+//! with pyarrow and pandas.
+#![allow(clippy::unwrap_used)]
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use tacdiff_core::plugin::{PluginSource, Registry};
+use tacdiff_core::task::{LoadedTask, load_task};
+use tacdiff_recorder::{
+    CollectOptions, DatasetMeta, EpisodeInput, LeRobotWriter, RecorderError, collect, identity_for,
+    plot_episode, read_episode, read_summary,
+};
+
+fn registry() -> Registry {
+    let mut r = Registry::new();
+    r.add_filter(Arc::new(tacdiff_filter_ds::DynamicSystemFilterFactory), PluginSource::BuiltIn);
+    r.add_driver(Arc::new(tacdiff_driver_point_mass::PointMassFactory), PluginSource::BuiltIn);
+    for f in tacdiff_skills::factories() {
+        r.add_primitive(f, PluginSource::BuiltIn);
+    }
+    r
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn task() -> LoadedTask {
+    let path = repo_root().join("trees/tasks/point-mass-expert.yaml");
+    load_task(&path, &[], &mut registry()).unwrap()
+}
+
+/// A fresh folder under cargo's scratch space for integration tests.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recorder-tests").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.parent().unwrap()).unwrap();
+    dir
+}
+
+fn opts(episodes: u64, jobs: usize) -> CollectOptions {
+    CollectOptions { episodes, jobs, ..Default::default() }
+}
+
+fn quiet(_: &tacdiff_recorder::Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+#[test]
+fn collect_writes_the_lerobot_layout_and_the_values_of_the_trace() {
+    let task = task();
+    let dir = scratch("layout");
+    let mut seen = Vec::new();
+    let summary = collect(&task, registry, &dir, &opts(4, 2), &mut |p| {
+        seen.push((p.stored, p.last.episode_index, p.successes));
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    assert_eq!(summary.totals.episodes, 4);
+    assert_eq!(summary.recorded, 4);
+    assert_eq!(seen.iter().map(|s| s.1).collect::<Vec<_>>(), vec![0, 1, 2, 3], "written in order");
+    for f in [
+        "meta/info.json",
+        "meta/stats.json",
+        "meta/tasks.parquet",
+        "meta/episodes/chunk-000/file-000.parquet",
+        "data/chunk-000/file-000.parquet",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    assert!(!dir.join(".staging").exists(), "staging removed at the end");
+
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("meta/info.json")).unwrap()).unwrap();
+    assert_eq!(info["codebase_version"], "v3.0");
+    assert_eq!(info["fps"], 1000);
+    assert!(info["fps"].is_u64());
+    assert_eq!(info["total_episodes"], 4);
+    assert_eq!(info["splits"]["train"], "0:4");
+    assert_eq!(info["features"]["observation.state"]["shape"], serde_json::json!([18]));
+    assert_eq!(info["features"]["observation.state"]["names"][6], "f_in_x");
+    assert_eq!(info["features"]["observation.state"]["names"][17], "omega_z");
+    assert_eq!(
+        info["features"]["action"]["names"],
+        serde_json::json!(["f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z"])
+    );
+
+    let s = read_summary(&dir).unwrap();
+    assert_eq!(s.episodes.len(), 4);
+    assert_eq!(s.tasks, vec!["point-mass-expert".to_string()]);
+    let frames: u64 = s.episodes.iter().map(|e| e.length).sum();
+    assert_eq!(frames, s.total_frames);
+    assert_eq!(info["total_frames"], frames);
+
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("meta/stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["observation.state"]["count"], serde_json::json!([frames]));
+    assert_eq!(stats["action"]["mean"].as_array().unwrap().len(), 6);
+
+    // The stored values are the trace's, for a rerun of the same seed.
+    let mut exec = task.build_executor(&registry(), true).unwrap();
+    let out = exec.run_trial(task.spec.seed + 2).unwrap();
+    let trace = exec.trace();
+    let ep = read_episode(&dir, 2).unwrap();
+    assert_eq!(ep.seed, Some(task.spec.seed + 2));
+    assert_eq!(ep.success, out.success);
+    assert_eq!(ep.time_s.len(), trace.rows.len());
+    for i in [0, trace.rows.len() / 2, trace.rows.len() - 1] {
+        let r = &trace.rows[i];
+        assert_eq!(ep.time_s[i], r.time_s as f32);
+        for j in 0..18 {
+            assert_eq!(ep.state[i][j], r.observation[j] as f32, "row {i} obs {j}");
+        }
+        for j in 0..6 {
+            assert_eq!(ep.action[i][j], r.feed_forward[j] as f32, "row {i} action {j}");
+        }
+        assert_eq!(ep.primitive[i], trace.label(r));
+    }
+    let s0 = &s.episodes[2];
+    assert_eq!(s0.from_index, Some(s.episodes[0].length + s.episodes[1].length));
+}
+
+#[test]
+fn a_crash_loses_only_the_episode_in_progress_and_a_rerun_resumes() {
+    let task = task();
+    let dir = scratch("resume");
+    // Collect 3 episodes, but "crash" after writing 2: the writer is dropped without finishing,
+    // and a half-written file of the third is left behind.
+    {
+        let meta = DatasetMeta { identity: identity_for(&task, None), data_file_size_mb: 100.0 };
+        let mut w = LeRobotWriter::open(&dir, meta).unwrap();
+        let mut exec = task.build_executor(&registry(), true).unwrap();
+        for k in 0..2 {
+            let o = exec.run_trial(task.spec.seed + k).unwrap();
+            let reason = format!("{:?}", o.reason);
+            w.append_episode(&EpisodeInput {
+                trace: exec.trace(),
+                seed: o.seed,
+                success: o.success,
+                reason: &reason,
+                duration_s: o.time_s,
+            })
+            .unwrap();
+        }
+        std::fs::write(dir.join(".staging/episode-000002.parquet.tmp"), b"PAR1 partial").unwrap();
+        // `w` drops here: the open data file stays a partial `.tmp`.
+    }
+    assert!(dir.join("data/chunk-000/file-000.parquet.tmp").is_file());
+    assert!(!dir.join("data/chunk-000/file-000.parquet").exists());
+    assert!(read_summary(&dir).is_err(), "no metadata yet");
+
+    let summary = collect(&task, registry, &dir, &opts(5, 2), &mut quiet).unwrap();
+    assert_eq!(summary.resume.from_staging, 2);
+    assert_eq!(summary.recorded, 3);
+    assert_eq!(summary.totals.episodes, 5);
+    assert!(summary.resume.removed.len() >= 2, "{:?}", summary.resume.removed);
+    let s = read_summary(&dir).unwrap();
+    let idx: Vec<u64> = s.episodes.iter().map(|e| e.episode_index).collect();
+    assert_eq!(idx, vec![0, 1, 2, 3, 4]);
+    let seeds: Vec<u64> = s.episodes.iter().map(|e| e.seed.unwrap()).collect();
+    assert_eq!(seeds, (0..5).map(|k| task.spec.seed + k).collect::<Vec<_>>());
+    let mut next = 0;
+    for e in &s.episodes {
+        assert_eq!(e.from_index, Some(next));
+        next += e.length;
+        // Each episode reads back with its own length (one row group each, no duplicates).
+        assert_eq!(read_episode(&dir, e.episode_index).unwrap().time_s.len() as u64, e.length);
+    }
+    assert_eq!(next, s.total_frames);
+
+    // A finished dataset of 5, extended to 7 by a rerun, keeps its 5 and adds 2.
+    let again = collect(&task, registry, &dir, &opts(7, 1), &mut quiet).unwrap();
+    assert_eq!(again.resume.from_data_files, 5);
+    assert_eq!(again.recorded, 2);
+    let s = read_summary(&dir).unwrap();
+    assert_eq!(s.episodes.iter().map(|e| e.episode_index).collect::<Vec<_>>(), (0..7).collect::<Vec<_>>());
+    assert_eq!(s.data_files.len(), 1);
+
+    // Asking for fewer than are stored records nothing and keeps them.
+    let none = collect(&task, registry, &dir, &opts(3, 1), &mut quiet).unwrap();
+    assert_eq!((none.recorded, none.totals.episodes), (0, 7));
+}
+
+#[test]
+fn stopping_early_leaves_a_complete_dataset_and_data_files_roll_over() {
+    let task = task();
+    let dir = scratch("rollover");
+    let small = CollectOptions { episodes: 6, jobs: 2, data_file_size_mb: 0.05, ..Default::default() };
+    let stopped = collect(&task, registry, &dir, &small, &mut |p| {
+        if p.stored >= 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+    })
+    .unwrap();
+    assert!(stopped.stopped);
+    assert_eq!(stopped.totals.episodes, 3);
+    assert_eq!(read_summary(&dir).unwrap().episodes.len(), 3);
+    let done = collect(&task, registry, &dir, &small, &mut quiet).unwrap();
+    assert_eq!(done.totals.episodes, 6);
+    let s = read_summary(&dir).unwrap();
+    assert!(s.data_files.len() >= 3, "a 50 KiB limit gives several data files: {:?}", s.data_files);
+    for p in &s.data_files {
+        assert!(p.is_file(), "{}", p.display());
+    }
+    let last = s.episodes.last().unwrap();
+    assert!(last.file_index > 0);
+    assert_eq!(read_episode(&dir, last.episode_index).unwrap().time_s.len() as u64, last.length);
+}
+
+#[test]
+fn plot_draws_a_png_and_bad_folders_are_clear_errors() {
+    let task = task();
+    let dir = scratch("plot");
+    collect(&task, registry, &dir, &opts(2, 1), &mut quiet).unwrap();
+    let png = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recorder-tests/episode-1.png");
+    plot_episode(&dir, 1, &png).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 50_000, "{} bytes", bytes.len());
+    println!("plot written to {}", png.display());
+
+    let err = plot_episode(&dir, 9, &png).unwrap_err().to_string();
+    assert!(err.contains("no episode 9") && err.contains("2 episodes"), "{err}");
+
+    let not = scratch("not-a-dataset");
+    std::fs::create_dir_all(&not).unwrap();
+    std::fs::write(not.join("notes.txt"), "hello").unwrap();
+    let err = plot_episode(&not, 0, &png).unwrap_err();
+    assert!(matches!(err, RecorderError::Invalid { .. }));
+    let msg = err.to_string();
+    assert!(msg.contains("not a LeRobot dataset") && msg.contains("not-a-dataset"), "{msg}");
+    let meta = DatasetMeta { identity: identity_for(&task, None), data_file_size_mb: 100.0 };
+    let err = LeRobotWriter::open(&not, meta).err().unwrap().to_string();
+    assert!(err.contains("not a dataset folder") && err.contains("notes.txt"), "{err}");
+
+    // Another task's settings in the same folder are refused.
+    let other = load_task(
+        &repo_root().join("trees/tasks/point-mass-expert.yaml"),
+        &[tacdiff_core::task::Override::parse("seed=1000").unwrap()],
+        &mut registry(),
+    )
+    .unwrap();
+    let err = collect(&other, registry, &dir, &opts(3, 1), &mut quiet).unwrap_err();
+    assert!(matches!(err, RecorderError::Mismatch { .. }), "{err}");
+}
+
+/// Reads a dataset back with pyarrow and pandas, when `.runtime/py/venv` exists
+/// (`core/recorder/scripts/setup-pyarrow.sh` makes it).
+#[test]
+fn pyarrow_and_pandas_read_the_dataset() {
+    let python = repo_root().join(".runtime/py/venv/bin/python");
+    if !python.is_file() {
+        println!(
+            "skipped: {} not found; run core/recorder/scripts/setup-pyarrow.sh to create it",
+            python.display()
+        );
+        return;
+    }
+    let task = task();
+    let dir = scratch("pyarrow");
+    collect(&task, registry, &dir, &opts(3, 2), &mut quiet).unwrap();
+    // Expected values of a few rows, from the Rust side.
+    let mut expected = Vec::new();
+    for k in 0..3u64 {
+        let ep = read_episode(&dir, k).unwrap();
+        let n = ep.time_s.len();
+        for i in [0, n / 3, n - 1] {
+            expected.push(serde_json::json!({
+                "episode": k, "frame": i,
+                "timestamp": ep.time_s[i],
+                "state": ep.state[i].to_vec(),
+                "action": ep.action[i].to_vec(),
+                "primitive": ep.primitive[i],
+                "success": ep.success,
+            }));
+        }
+    }
+    let s = read_summary(&dir).unwrap();
+    let check = serde_json::json!({
+        "task": "point-mass-expert",
+        "lengths": s.episodes.iter().map(|e| e.length).collect::<Vec<_>>(),
+        "seeds": s.episodes.iter().map(|e| e.seed).collect::<Vec<_>>(),
+        "rows": expected,
+    });
+    let check_file = dir.join("../pyarrow-expected.json");
+    std::fs::write(&check_file, check.to_string()).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/check_dataset.py");
+    let out = std::process::Command::new(&python).arg(&script).arg(&dir).arg(&check_file).output().unwrap();
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    println!("{text}");
+    assert!(out.status.success(), "pyarrow check failed:\n{text}");
+}
