@@ -40,8 +40,10 @@ pub fn default_variants() -> Vec<(String, NativeOptions)> {
     let base = NativeOptions::default();
     let mut v = vec![
         ("f32 1T".into(), base),
+        ("f16 1T".into(), NativeOptions { precision: Precision::F16, ..base }),
         ("bf16 1T".into(), NativeOptions { precision: Precision::Bf16, ..base }),
         ("f32 2T".into(), NativeOptions { threads: 2, ..base }),
+        ("f16 2T".into(), NativeOptions { threads: 2, precision: Precision::F16, ..base }),
         ("bf16 2T".into(), NativeOptions { threads: 2, precision: Precision::Bf16, ..base }),
         ("int8 1T".into(), NativeOptions { precision: Precision::Int8, ..base }),
         ("int8 2T".into(), NativeOptions { threads: 2, precision: Precision::Int8, ..base }),

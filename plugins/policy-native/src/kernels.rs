@@ -87,6 +87,9 @@ pub enum Precision {
     F32,
     /// bf16 weights (round to nearest even), f32 activations and accumulation.
     Bf16,
+    /// IEEE half-precision weights (10-bit mantissa: 8x finer than bf16), widened to f32 by
+    /// `vcvtph2ps`, f32 accumulation.
+    F16,
     /// int8 weights (symmetric, one scale per row), activations quantised per product to 16
     /// bits (affine, split into two bytes), exact i32 accumulation (AVX512-VNNI `vpdpbusd`).
     Int8,
@@ -99,6 +102,7 @@ impl Precision {
             "f32" => Some(Self::F32),
             "bf16" => Some(Self::Bf16),
             "int8" => Some(Self::Int8),
+            "f16" => Some(Self::F16),
             _ => None,
         }
     }
@@ -109,6 +113,7 @@ impl Precision {
             Self::F32 => "f32",
             Self::Bf16 => "bf16",
             Self::Int8 => "int8",
+            Self::F16 => "f16",
         }
     }
 }
@@ -126,6 +131,8 @@ pub(crate) fn from_bf16(h: u16) -> f32 {
 
 enum Data {
     F32(Aligned<f32>),
+    /// f16 bits in the f32 layout.
+    F16(Aligned<u16>),
     Bf16(Aligned<u16>),
     /// Weights as i8 bits, the scale of each row and the sum of each row's int8 weights.
     I8(Aligned<u8>, Vec<f32>, Vec<f32>),
@@ -166,6 +173,19 @@ impl Packed {
                     }
                 }
                 Data::F32(a)
+            }
+            Precision::F16 => {
+                let mut a = Aligned::<u16>::zeros(panels * cols_pad * 16);
+                let s = a.as_mut_slice();
+                for p in 0..panels {
+                    for j in 0..cols_pad {
+                        for l in 0..16 {
+                            s[(p * cols_pad + j) * 16 + l] =
+                                half::f16::from_f32(val(p * 16 + l, j)).to_bits();
+                        }
+                    }
+                }
+                Data::F16(a)
             }
             Precision::Bf16 => {
                 let mut a = Aligned::<u16>::zeros(panels * cols_pad * 16);
@@ -209,7 +229,7 @@ impl Packed {
     pub fn bytes(&self) -> usize {
         match &self.data {
             Data::F32(a) => a.len() * 4,
-            Data::Bf16(a) => a.len() * 2,
+            Data::Bf16(a) | Data::F16(a) => a.len() * 2,
             Data::I8(a, s, r) => a.len() + (s.len() + r.len()) * 4,
         }
     }
@@ -267,6 +287,17 @@ pub(crate) fn gemv(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         (Data::Bf16(w), Isa::Avx2) => unsafe { x86::bf16_avx2(w.as_slice(), k, p0, p1, x, out) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        (Data::F16(w), Isa::Avx512 | Isa::Avx512Bf16) => unsafe {
+            x86::f16_avx512(w.as_slice(), k, p0, p1, x, out)
+        },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above (F16C comes with every AVX2 CPU this selects; checked anyway).
+        (Data::F16(w), Isa::Avx2) if std::arch::is_x86_feature_detected!("f16c") => unsafe {
+            x86::f16_avx2(w.as_slice(), k, p0, p1, x, out)
+        },
+        (Data::F16(w), _) => f16_portable(w.as_slice(), k, p0, p1, x, out),
         (Data::F32(w), _) => f32_portable(w.as_slice(), k, p0, p1, x, out),
         (Data::Bf16(w), _) => bf16_portable(w.as_slice(), k, p0, p1, x, out),
         (Data::I8(..), _) => {}
@@ -355,6 +386,18 @@ fn f32_portable(w: &[f32], k: usize, p0: usize, p1: usize, x: &[f32], out: &mut 
     }
 }
 
+fn f16_portable(w: &[u16], k: usize, p0: usize, p1: usize, x: &[f32], out: &mut [f32]) {
+    for (p, o) in (p0..p1).zip(out.chunks_exact_mut(16)) {
+        let mut acc = [0.0f32; 16];
+        for (col, xj) in w[p * k * 16..(p + 1) * k * 16].chunks_exact(16).zip(x) {
+            for l in 0..16 {
+                acc[l] += half::f16::from_bits(col[l]).to_f32() * xj;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+}
+
 fn bf16_portable(w: &[u16], k: usize, p0: usize, p1: usize, x: &[f32], out: &mut [f32]) {
     for (p, o) in (p0..p1).zip(out.chunks_exact_mut(16)) {
         let mut acc = [0.0f32; 16];
@@ -422,6 +465,86 @@ mod x86 {
                 }
                 _mm512_storeu_ps(op.add((p - p0) * 16), _mm512_add_ps(a0, b0));
                 p += 1;
+            }
+        }
+    }
+
+    /// # Safety
+    /// As [`f32_avx512`], with `w` holding f16 bits in the f32 layout.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn f16_avx512(w: &[u16], k: usize, p0: usize, p1: usize, x: &[f32], out: &mut [f32]) {
+        let (wp, xp, op) = (w.as_ptr(), x.as_ptr(), out.as_mut_ptr());
+        let stride = k * 16;
+        // SAFETY (whole body): every offset stays inside the panels the caller vouched for.
+        unsafe {
+            let ld = |p: *const u16| _mm512_cvtph_ps(_mm256_loadu_si256(p.cast()));
+            let mut p = p0;
+            while p + 4 <= p1 {
+                let w0 = wp.add(p * stride);
+                let (w1, w2, w3) = (w0.add(stride), w0.add(2 * stride), w0.add(3 * stride));
+                let z = _mm512_setzero_ps();
+                let (mut a0, mut a1, mut a2, mut a3, mut b0, mut b1, mut b2, mut b3) =
+                    (z, z, z, z, z, z, z, z);
+                let mut j = 0;
+                while j < k {
+                    let x0 = _mm512_set1_ps(*xp.add(j));
+                    let x1 = _mm512_set1_ps(*xp.add(j + 1));
+                    let o = j * 16;
+                    a0 = _mm512_fmadd_ps(ld(w0.add(o)), x0, a0);
+                    a1 = _mm512_fmadd_ps(ld(w1.add(o)), x0, a1);
+                    a2 = _mm512_fmadd_ps(ld(w2.add(o)), x0, a2);
+                    a3 = _mm512_fmadd_ps(ld(w3.add(o)), x0, a3);
+                    b0 = _mm512_fmadd_ps(ld(w0.add(o + 16)), x1, b0);
+                    b1 = _mm512_fmadd_ps(ld(w1.add(o + 16)), x1, b1);
+                    b2 = _mm512_fmadd_ps(ld(w2.add(o + 16)), x1, b2);
+                    b3 = _mm512_fmadd_ps(ld(w3.add(o + 16)), x1, b3);
+                    j += 2;
+                }
+                let o = op.add((p - p0) * 16);
+                _mm512_storeu_ps(o, _mm512_add_ps(a0, b0));
+                _mm512_storeu_ps(o.add(16), _mm512_add_ps(a1, b1));
+                _mm512_storeu_ps(o.add(32), _mm512_add_ps(a2, b2));
+                _mm512_storeu_ps(o.add(48), _mm512_add_ps(a3, b3));
+                p += 4;
+            }
+            while p < p1 {
+                let w0 = wp.add(p * stride);
+                let z = _mm512_setzero_ps();
+                let (mut a0, mut b0) = (z, z);
+                let mut j = 0;
+                while j < k {
+                    let o = j * 16;
+                    a0 = _mm512_fmadd_ps(ld(w0.add(o)), _mm512_set1_ps(*xp.add(j)), a0);
+                    b0 = _mm512_fmadd_ps(ld(w0.add(o + 16)), _mm512_set1_ps(*xp.add(j + 1)), b0);
+                    j += 2;
+                }
+                _mm512_storeu_ps(op.add((p - p0) * 16), _mm512_add_ps(a0, b0));
+                p += 1;
+            }
+        }
+    }
+
+    /// # Safety
+    /// AVX2, FMA and F16C available; otherwise as [`f16_avx512`].
+    #[target_feature(enable = "avx2,fma,f16c")]
+    pub(super) unsafe fn f16_avx2(w: &[u16], k: usize, p0: usize, p1: usize, x: &[f32], out: &mut [f32]) {
+        let (wp, xp, op) = (w.as_ptr(), x.as_ptr(), out.as_mut_ptr());
+        let stride = k * 16;
+        // SAFETY (whole body): every offset stays inside the panels the caller vouched for.
+        unsafe {
+            let ld = |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()));
+            for p in p0..p1 {
+                let w0 = wp.add(p * stride);
+                let z = _mm256_setzero_ps();
+                let (mut a0, mut a1) = (z, z);
+                for j in 0..k {
+                    let x0 = _mm256_set1_ps(*xp.add(j));
+                    a0 = _mm256_fmadd_ps(ld(w0.add(j * 16)), x0, a0);
+                    a1 = _mm256_fmadd_ps(ld(w0.add(j * 16 + 8)), x0, a1);
+                }
+                let o = op.add((p - p0) * 16);
+                _mm256_storeu_ps(o, a0);
+                _mm256_storeu_ps(o.add(8), a1);
             }
         }
     }
@@ -987,7 +1110,7 @@ mod tests {
 
     #[test]
     fn every_isa_computes_the_same_product() {
-        for prec in [Precision::F32, Precision::Bf16, Precision::Int8] {
+        for prec in [Precision::F32, Precision::F16, Precision::Bf16, Precision::Int8] {
             let (rows, cols) = (100, 72);
             let get = |r: usize, c: usize| ((r * 31 + c * 17) % 23) as f32 / 23.0 - 0.5;
             let m = Packed::new(rows, cols, cols, prec, get);
@@ -1005,8 +1128,10 @@ mod tests {
                 let mut part = vec![0.0; 3 * 16];
                 gemv(isa, &m, 2, 5, &x, &mut part, &mut scratch);
                 for r in 0..rows {
-                    let w = |c: usize| {
-                        if prec == Precision::Bf16 { from_bf16(to_bf16(get(r, c))) } else { get(r, c) }
+                    let w = |c: usize| match prec {
+                        Precision::Bf16 => from_bf16(to_bf16(get(r, c))),
+                        Precision::F16 => half::f16::from_f32(get(r, c)).to_f32(),
+                        _ => get(r, c),
                     };
                     let exact: f32 = (0..cols).map(|c| w(c) * x[c]).sum();
                     let tol = if prec == Precision::Int8 { 0.05 } else { 1e-4 };

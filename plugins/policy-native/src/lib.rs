@@ -286,7 +286,7 @@ const PARAMS: &[ParamSpec] = &[
     ParamSpec::text(
         "precision",
         Some("f32"),
-        "Weights of fc1..fc3: f32 (matches the reference to ~1e-7), bf16 (half the memory traffic, f32 accumulation, ~1e-4), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~1e-3).",
+        "Weights of fc1..fc3: f32 (matches the reference and ONNX Runtime to ~2e-6), f16 or bf16 (half the memory traffic, f32 accumulation; on the released DF3 ~6e-4 and ~2e-3 relative), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~2e-2 on the released DF3).",
     ),
     ParamSpec::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace)."),
 ];
@@ -303,7 +303,7 @@ impl NativeFactory {
             Precision::F32
         } else {
             Precision::parse(prec)
-                .ok_or_else(|| NativeError::Option(format!("precision `{prec}` (f32, bf16 or int8)")))?
+                .ok_or_else(|| NativeError::Option(format!("precision `{prec}` (f32, f16, bf16 or int8)")))?
         };
         let threads = match params.integer("threads") {
             0 => 1,

@@ -34,7 +34,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn act_does_not_allocate() {
     let m = Model::random(&ModelConfig::with_hidden(256), 1).expect("model");
-    for precision in [Precision::F32, Precision::Bf16, Precision::Int8] {
+    for precision in [Precision::F32, Precision::F16, Precision::Bf16, Precision::Int8] {
         for threads in [1, 2] {
             for trace in [false, true] {
                 let opts = NativeOptions { threads, precision, trace, ..NativeOptions::default() };

@@ -67,6 +67,22 @@ fn bf16_stays_close_to_the_reference() {
 }
 
 #[test]
+fn f16_stays_close_to_the_reference() {
+    for n in [128, 512] {
+        let m = Model::random(&ModelConfig::with_hidden(n), 5 + n as u64).expect("model");
+        for (isa, threads) in [(None, 1), (None, 2), (Some(Isa::Avx2), 1), (Some(Isa::Portable), 1)] {
+            if isa.is_some_and(|i: Isa| !i.available()) {
+                continue;
+            }
+            let opts = NativeOptions { threads, isa, precision: Precision::F16, ..NativeOptions::default() };
+            let e = worst(&m, opts, 4);
+            eprintln!("N = {n} {isa:?} {threads}T f16: max rel err {e:.2e}");
+            assert!(e < 1e-2, "f16 N = {n}: {e}");
+        }
+    }
+}
+
+#[test]
 fn int8_stays_close_to_the_reference() {
     for n in [128, 512] {
         let m = Model::random(&ModelConfig::with_hidden(n), 9 + n as u64).expect("model");
