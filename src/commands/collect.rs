@@ -1,0 +1,90 @@
+//! `tacdiff collect`: expert demonstrations into a LeRobot v3.0 dataset.
+
+use super::report;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use tacdiff_core::task::{Override, load_task};
+use tacdiff_recorder::{CollectOptions, Progress, collect};
+
+pub struct CollectArgs {
+    pub task: PathBuf,
+    pub episodes: u64,
+    pub out: PathBuf,
+    pub jobs: usize,
+    pub set: Vec<String>,
+}
+
+/// Bytes in words (MB = 10^6 bytes).
+pub fn size_text(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= 1e9 {
+        format!("{:.2} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.1} kB", b / 1e3)
+    }
+}
+
+pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
+    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
+    let (mut registry, errors) = crate::registry::registry();
+    for e in errors {
+        tracing::warn!("{e}");
+    }
+    let task = match load_task(&args.task, &overrides, &mut registry) {
+        Ok(t) => t,
+        Err(d) => return Ok(report(&d)),
+    };
+    let options = CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), ..Default::default() };
+    let bar = ProgressBar::new(args.episodes);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_draw_target(ProgressDrawTarget::stderr());
+    bar.set_message("starting");
+    let mut on_progress = |p: &Progress| {
+        bar.set_length(p.target);
+        bar.set_position(p.stored);
+        bar.set_message(format!(
+            "{:.2} episodes/s, {}/{} succeeded ({:.0} %)",
+            p.episodes_per_s,
+            p.successes,
+            p.stored,
+            100.0 * p.success_rate()
+        ));
+        ControlFlow::Continue(())
+    };
+    let result = collect(&task, || crate::registry::registry().0, &args.out, &options, &mut on_progress);
+    bar.finish_and_clear();
+    let s = result.map_err(|e| e.to_string())?;
+    let t = &s.totals;
+    if s.resume.from_data_files + s.resume.from_staging > 0 {
+        println!(
+            "resumed: {} episodes were already stored ({} recovered from an interrupted run)",
+            s.resume.from_data_files + s.resume.from_staging,
+            s.resume.from_staging
+        );
+    }
+    println!(
+        "dataset {}: {} episodes ({} recorded now), {} succeeded ({:.1} %), {} frames at 1 kHz",
+        s.out_dir.display(),
+        t.episodes,
+        s.recorded,
+        t.successes,
+        if t.episodes == 0 { 0.0 } else { 100.0 * t.successes as f64 / t.episodes as f64 },
+        t.frames
+    );
+    println!(
+        "wall {:.2} s for {:.2} s of robot time ({:.1}x real time, {:.2} episodes/s)",
+        s.wall_s,
+        s.robot_s,
+        if s.wall_s > 0.0 { s.robot_s / s.wall_s } else { 0.0 },
+        if s.wall_s > 0.0 { s.recorded as f64 / s.wall_s } else { 0.0 }
+    );
+    println!("size {} ({} bytes)", size_text(t.bytes), t.bytes);
+    Ok(ExitCode::SUCCESS)
+}
