@@ -32,6 +32,8 @@ pub struct BenchRow {
     pub max_rel_err: f32,
     /// Weight bytes read per denoising call.
     pub step_bytes: usize,
+    /// Times a two-thread variant fell back to one thread (the other core was busy).
+    pub fallbacks: u64,
 }
 
 /// The variants compared by default: f32 and bf16, on one and two threads, plus `bf16dp`
@@ -145,6 +147,7 @@ pub fn run(
                 seconds: secs,
                 max_rel_err,
                 step_bytes: p.step_bytes(),
+                fallbacks: p.fallbacks(),
             });
         }
     }
@@ -154,12 +157,22 @@ pub fn run(
 /// A fixed-width table of `rows`.
 pub fn format_table(rows: &[BenchRow]) -> String {
     let mut s = format!(
-        "{:<6} {:>5} {:<8} {:<8} {:>10} {:>10} {:>10} {:>8} {:>9} {:>11}\n",
-        "model", "N", "variant", "isa", "median/s", "p10/s", "p90/s", "actions", "MB/step", "max rel err"
+        "{:<6} {:>5} {:<9} {:<10} {:>9} {:>9} {:>9} {:>8} {:>8} {:>11} {:>9}\n",
+        "model",
+        "N",
+        "variant",
+        "isa",
+        "median/s",
+        "p10/s",
+        "p90/s",
+        "actions",
+        "MB/step",
+        "max rel err",
+        "fallbacks"
     );
     for r in rows {
         s += &format!(
-            "{:<6} {:>5} {:<8} {:<8} {:>10.0} {:>10.0} {:>10.0} {:>8} {:>9.2} {:>11.2e}\n",
+            "{:<6} {:>5} {:<9} {:<10} {:>9.0} {:>9.0} {:>9.0} {:>8} {:>8.2} {:>11.2e} {:>9}\n",
             r.model,
             r.hidden,
             r.variant,
@@ -169,7 +182,8 @@ pub fn format_table(rows: &[BenchRow]) -> String {
             r.p90,
             r.actions,
             r.step_bytes as f64 / 1e6,
-            r.max_rel_err
+            r.max_rel_err,
+            r.fallbacks
         );
     }
     s

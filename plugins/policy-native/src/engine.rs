@@ -56,6 +56,8 @@ struct Local {
     eps: Vec<f32>,
     pre4: Vec<f32>,
     phase: u64,
+    /// Barrier waits of this action that outlasted the spin and yielded.
+    yields: u32,
     p0: usize,
     p1: usize,
 }
@@ -75,6 +77,7 @@ impl Local {
             eps: vec![0.0; p.a],
             pre4: vec![0.0; p.a],
             phase: 0,
+            yields: 0,
             p0,
             p1,
         }
@@ -84,7 +87,13 @@ impl Local {
 const BARRIER_SPINS: u32 = 1 << 12;
 const IDLE_SPINS: u32 = 1 << 11;
 
-fn barrier(sh: &Shared, tid: usize, phase: &mut u64, threads: usize) -> Result<(), Aborted> {
+fn barrier(
+    sh: &Shared,
+    tid: usize,
+    phase: &mut u64,
+    yields: &mut u32,
+    threads: usize,
+) -> Result<(), Aborted> {
     if threads == 1 {
         return Ok(());
     }
@@ -99,6 +108,10 @@ fn barrier(sh: &Shared, tid: usize, phase: &mut u64, threads: usize) -> Result<(
         } else {
             if sh.shutdown.load(Ordering::Relaxed) || sh.failed.load(Ordering::Relaxed) {
                 return Err(Aborted);
+            }
+            if spins == BARRIER_SPINS {
+                *yields += 1;
+                spins += 1;
             }
             std::thread::yield_now();
         }
@@ -192,7 +205,7 @@ fn run_action(
                 h1,
             );
         }
-        barrier(sh, tid, &mut l.phase, threads)?;
+        barrier(sh, tid, &mut l.phase, &mut l.yields, threads)?;
         // fc2, fc3.
         for layer in 0..2 {
             {
@@ -223,7 +236,7 @@ fn run_action(
                     hout,
                 );
             }
-            barrier(sh, tid, &mut l.phase, threads)?;
+            barrier(sh, tid, &mut l.phase, &mut l.yields, threads)?;
         }
         // fc4 and the update of y, on both threads alike.
         // SAFETY: h3 is complete and not written before the next call's second barrier.
@@ -257,7 +270,19 @@ pub(crate) struct Engine {
     worker: Option<JoinHandle<()>>,
     generation: u64,
     broken: bool,
+    /// Panels of thread 0 when both threads work, and in all.
+    split: usize,
+    panels: usize,
+    /// Two-thread engine running alone on thread 0 (the other core was busy).
+    solo_left: u32,
+    contended: u32,
+    fallbacks: u64,
 }
+
+/// Consecutive actions with a barrier wait that had to yield before the engine stops using
+/// the second thread, and actions it then runs alone before trying two threads again.
+const CONTENDED_LIMIT: u32 = 3;
+const SOLO_ACTIONS: u32 = 2000;
 
 /// The engine could not run (its worker is gone).
 #[derive(Debug)]
@@ -295,7 +320,19 @@ impl Engine {
         } else {
             None
         };
-        Ok(Self { shared, local, threads, worker, generation: 0, broken: false })
+        Ok(Self {
+            shared,
+            local,
+            threads,
+            worker,
+            generation: 0,
+            broken: false,
+            split,
+            panels,
+            solo_left: 0,
+            contended: 0,
+            fallbacks: 0,
+        })
     }
 
     pub fn prepared(&self) -> &Prepared {
@@ -308,6 +345,11 @@ impl Engine {
 
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// Times a two-thread engine fell back to one thread because the other core was busy.
+    pub fn fallbacks(&self) -> u64 {
+        self.fallbacks
     }
 
     /// Runs one action on `obs` (already normalised) with `noise`; the result (model units) is
@@ -344,7 +386,10 @@ impl Engine {
             sh.obs.write(0, obs.len()).copy_from_slice(obs);
             sh.noise.write(0, noise.len()).copy_from_slice(noise);
         }
-        if self.threads == 2 {
+        let two = self.threads == 2 && self.solo_left == 0;
+        self.local.p1 = if two { self.split } else { self.panels };
+        self.local.yields = 0;
+        if two {
             self.generation += 1;
             sh.start.0.store(self.generation, Ordering::SeqCst);
             if sh.sleeping.load(Ordering::SeqCst)
@@ -353,9 +398,21 @@ impl Engine {
                 w.thread().unpark();
             }
         }
-        if run_action(sh, 0, self.threads, &mut self.local, trace).is_err() {
+        if run_action(sh, 0, if two { 2 } else { 1 }, &mut self.local, trace).is_err() {
             self.broken = true;
             return Err(EngineBroken);
+        }
+        if two {
+            // The other core was taken (the barrier had to yield): after a few such actions,
+            // run alone for a while rather than wait a scheduler slice at every barrier.
+            self.contended = if self.local.yields > 0 { self.contended + 1 } else { 0 };
+            if self.contended >= CONTENDED_LIMIT {
+                self.solo_left = SOLO_ACTIONS;
+                self.contended = 0;
+                self.fallbacks += 1;
+            }
+        } else if self.solo_left > 0 {
+            self.solo_left -= 1;
         }
         Ok(&self.local.y)
     }

@@ -238,6 +238,12 @@ impl NativePolicy {
         self.engine.threads()
     }
 
+    /// Times the two-thread engine fell back to one thread for a while (2000 actions) because
+    /// barrier waits outlasted their spin: the second core was busy with other work.
+    pub fn fallbacks(&self) -> u64 {
+        self.engine.fallbacks()
+    }
+
     /// Weight bytes read per denoising call.
     pub fn step_bytes(&self) -> usize {
         self.step_bytes
