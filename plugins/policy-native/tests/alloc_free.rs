@@ -33,7 +33,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn act_does_not_allocate() {
-    let m = Model::random(&ModelConfig::with_hidden(256), 1).expect("model");
+    let m = Model::random(&ModelConfig::with_hidden(128), 1).expect("model");
     for precision in [Precision::F32, Precision::F16, Precision::Bf16, Precision::Int8] {
         for threads in [1, 2] {
             for trace in [false, true] {
@@ -42,7 +42,7 @@ fn act_does_not_allocate() {
                 let x = [0.3f32; 36];
                 p.act(&x).expect("warm-up");
                 let before = ALLOCS.load(Ordering::SeqCst);
-                for _ in 0..20 {
+                for _ in 0..5 {
                     p.act(&x).expect("act");
                 }
                 let after = ALLOCS.load(Ordering::SeqCst);

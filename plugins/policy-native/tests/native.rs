@@ -18,16 +18,43 @@ fn rel_err(a: &[f32], r: &[f32]) -> f32 {
     a.iter().zip(r).fold(0.0f32, |e, (x, y)| e.max((x - y).abs())) / m
 }
 
-/// Worst relative error over a few observations and noises.
-fn worst(m: &Model, opts: NativeOptions, cases: u64) -> f32 {
+/// Reference actions for a few observations and noises (cached: the reference is slow in
+/// debug builds).
+type Case = (Vec<f32>, Vec<f32>, Vec<f32>);
+
+/// The largest size tested: debug builds run the kernels unoptimised.
+fn big() -> usize {
+    if cfg!(debug_assertions) { 256 } else { 512 }
+}
+
+fn cases(m: &Model, cases: u64) -> Vec<Case> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    type Cache = Mutex<HashMap<(usize, u64, u64), Vec<Case>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let key = (m.config.hidden, m.fc4.bias[0].to_bits() as u64, cases);
+    if let Some(v) = CACHE.get_or_init(Default::default).lock().expect("cache").get(&key) {
+        return v.clone();
+    }
     let s = Schedule::new(&m.config);
+    let v: Vec<_> = (0..cases)
+        .map(|k| {
+            let mut noise = vec![0.0; m.config.noise_len()];
+            fill_standard_normal(&mut noise_rng(100 + k), &mut noise);
+            let o = obs(k);
+            let r = m.sample(&s, &o, &noise, None).expect("reference");
+            (o, noise, r)
+        })
+        .collect();
+    CACHE.get_or_init(Default::default).lock().expect("cache").insert(key, v.clone());
+    v
+}
+
+/// Worst relative error over a few observations and noises.
+fn worst(m: &Model, opts: NativeOptions, n: u64) -> f32 {
     let mut p = NativePolicy::from_model(m, opts).expect("native");
-    let mut noise = vec![0.0; m.config.noise_len()];
     let mut w = 0.0f32;
-    for k in 0..cases {
-        fill_standard_normal(&mut noise_rng(100 + k), &mut noise);
-        let o = obs(k);
-        let r = m.sample(&s, &o, &noise, None).expect("reference");
+    for (o, noise, r) in cases(m, n) {
         let a = p.act_with_noise(&o, &noise).expect("native").to_vec();
         w = w.max(rel_err(&a, &r));
     }
@@ -36,7 +63,9 @@ fn worst(m: &Model, opts: NativeOptions, cases: u64) -> f32 {
 
 #[test]
 fn f32_matches_the_reference_on_every_isa_and_thread_count() {
-    for n in [128, 256, 512] {
+    // Debug builds run the kernels unoptimised: fewer sizes there.
+    let sizes: &[usize] = if cfg!(debug_assertions) { &[128, 256] } else { &[128, 256, 512] };
+    for &n in sizes {
         let m = Model::random(&ModelConfig::with_hidden(n), n as u64).expect("model");
         for isa in [Isa::Portable, Isa::Avx2, Isa::Avx512, Isa::Avx512Bf16] {
             if !isa.available() {
@@ -55,7 +84,7 @@ fn f32_matches_the_reference_on_every_isa_and_thread_count() {
 
 #[test]
 fn bf16_stays_close_to_the_reference() {
-    for n in [128, 512] {
+    for n in [128, big()] {
         let m = Model::random(&ModelConfig::with_hidden(n), 7 + n as u64).expect("model");
         for threads in [1, 2] {
             let opts = NativeOptions { threads, precision: Precision::Bf16, ..NativeOptions::default() };
@@ -68,7 +97,7 @@ fn bf16_stays_close_to_the_reference() {
 
 #[test]
 fn f16_stays_close_to_the_reference() {
-    for n in [128, 512] {
+    for n in [128, big()] {
         let m = Model::random(&ModelConfig::with_hidden(n), 5 + n as u64).expect("model");
         for (isa, threads) in [(None, 1), (None, 2), (Some(Isa::Avx2), 1), (Some(Isa::Portable), 1)] {
             if isa.is_some_and(|i: Isa| !i.available()) {
@@ -84,7 +113,7 @@ fn f16_stays_close_to_the_reference() {
 
 #[test]
 fn int8_stays_close_to_the_reference() {
-    for n in [128, 512] {
+    for n in [128, big()] {
         let m = Model::random(&ModelConfig::with_hidden(n), 9 + n as u64).expect("model");
         for (isa, threads) in [(None, 1), (None, 2), (Some(Isa::Portable), 1)] {
             let opts = NativeOptions { threads, isa, precision: Precision::Int8, ..NativeOptions::default() };
