@@ -365,6 +365,7 @@ impl Engine {
             return Err(EngineBroken);
         }
         let sh = &*self.shared;
+        let mut waited = 0u32;
         if self.threads == 2 {
             // Wait until the worker has finished the previous action.
             let mut spins = 0u32;
@@ -377,6 +378,9 @@ impl Engine {
                 if spins < BARRIER_SPINS {
                     std::hint::spin_loop();
                 } else {
+                    if spins == BARRIER_SPINS {
+                        waited = 1;
+                    }
                     std::thread::yield_now();
                 }
             }
@@ -388,7 +392,7 @@ impl Engine {
         }
         let two = self.threads == 2 && self.solo_left == 0;
         self.local.p1 = if two { self.split } else { self.panels };
-        self.local.yields = 0;
+        self.local.yields = waited;
         if two {
             self.generation += 1;
             sh.start.0.store(self.generation, Ordering::SeqCst);
