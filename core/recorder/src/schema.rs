@@ -69,18 +69,19 @@ fn fixed_list(n: usize) -> DataType {
     DataType::FixedSizeList(Arc::new(Field::new("item", DataType::Float32, true)), n as i32)
 }
 
-/// The Arrow schema of the data files.
+/// The Arrow schema of the data files (fields nullable, as pyarrow and pandas write them; no
+/// value is ever null).
 pub fn data_schema() -> SchemaRef {
     Arc::new(Schema::new(vec![
-        Field::new(col::STATE, fixed_list(OBSERVATION_LEN), false),
-        Field::new(col::ACTION, fixed_list(ACTION_LEN), false),
-        Field::new(col::TIMESTAMP, DataType::Float32, false),
-        Field::new(col::FRAME_INDEX, DataType::Int64, false),
-        Field::new(col::EPISODE_INDEX, DataType::Int64, false),
-        Field::new(col::INDEX, DataType::Int64, false),
-        Field::new(col::TASK_INDEX, DataType::Int64, false),
-        Field::new(col::SUCCESS, DataType::Boolean, false),
-        Field::new(col::PRIMITIVE, DataType::Utf8, false),
+        Field::new(col::STATE, fixed_list(OBSERVATION_LEN), true),
+        Field::new(col::ACTION, fixed_list(ACTION_LEN), true),
+        Field::new(col::TIMESTAMP, DataType::Float32, true),
+        Field::new(col::FRAME_INDEX, DataType::Int64, true),
+        Field::new(col::EPISODE_INDEX, DataType::Int64, true),
+        Field::new(col::INDEX, DataType::Int64, true),
+        Field::new(col::TASK_INDEX, DataType::Int64, true),
+        Field::new(col::SUCCESS, DataType::Boolean, true),
+        Field::new(col::PRIMITIVE, DataType::Utf8, true),
     ]))
 }
 
@@ -144,18 +145,18 @@ pub mod ep_col {
 /// The Arrow schema of the episodes file.
 pub fn episodes_schema() -> SchemaRef {
     Arc::new(Schema::new(vec![
-        Field::new(ep_col::EPISODE_INDEX, DataType::Int64, false),
-        Field::new(ep_col::TASKS, DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))), false),
-        Field::new(ep_col::LENGTH, DataType::Int64, false),
-        Field::new(ep_col::DATA_CHUNK, DataType::Int64, false),
-        Field::new(ep_col::DATA_FILE, DataType::Int64, false),
-        Field::new(ep_col::FROM, DataType::Int64, false),
-        Field::new(ep_col::TO, DataType::Int64, false),
-        Field::new(ep_col::META_CHUNK, DataType::Int64, false),
-        Field::new(ep_col::META_FILE, DataType::Int64, false),
-        Field::new(ep_col::SUCCESS, DataType::Boolean, false),
-        Field::new(ep_col::SEED, DataType::UInt64, false),
-        Field::new(ep_col::REASON, DataType::Utf8, false),
-        Field::new(ep_col::DURATION, DataType::Float64, false),
+        Field::new(ep_col::EPISODE_INDEX, DataType::Int64, true),
+        Field::new(ep_col::TASKS, DataType::List(Arc::new(Field::new("item", DataType::Utf8, true))), true),
+        Field::new(ep_col::LENGTH, DataType::Int64, true),
+        Field::new(ep_col::DATA_CHUNK, DataType::Int64, true),
+        Field::new(ep_col::DATA_FILE, DataType::Int64, true),
+        Field::new(ep_col::FROM, DataType::Int64, true),
+        Field::new(ep_col::TO, DataType::Int64, true),
+        Field::new(ep_col::META_CHUNK, DataType::Int64, true),
+        Field::new(ep_col::META_FILE, DataType::Int64, true),
+        Field::new(ep_col::SUCCESS, DataType::Boolean, true),
+        Field::new(ep_col::SEED, DataType::UInt64, true),
+        Field::new(ep_col::REASON, DataType::Utf8, true),
+        Field::new(ep_col::DURATION, DataType::Float64, true),
     ]))
 }
