@@ -30,6 +30,11 @@ const PARAMS: &[ParamSpec] = &[
         "Cartesian stiffness K",
     ),
     ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
+    ParamSpec::flag(
+        "centre",
+        false,
+        "move down the nominal hole axis itself (true) or along it from where the TCP is (false)",
+    ),
 ];
 
 /// The contact primitive.
@@ -39,6 +44,7 @@ pub struct Contact {
     max_travel: f64,
     stiffness: [f64; 6],
     zeta: f64,
+    centre: bool,
     start: Pose,
     started_s: f64,
 }
@@ -56,6 +62,7 @@ pub(crate) fn factory() -> SkillFactory {
                 max_travel: p.scalar("max_travel_m"),
                 stiffness,
                 zeta,
+                centre: p.flag("centre"),
                 start: Pose::identity(),
                 started_s: 0.0,
             }))
@@ -65,7 +72,14 @@ pub(crate) fn factory() -> SkillFactory {
 
 impl Primitive for Contact {
     fn start(&mut self, ctx: &TickContext<'_>) -> Result<(), PluginError> {
-        self.start = Pose::from_parts(ctx.state.pose.translation, ctx.hole.rotation);
+        let mut p = ctx.state.pose.translation;
+        if self.centre {
+            // The point of the hole axis at the TCP's current depth.
+            let axis = hole_axis(ctx.hole);
+            let h = ctx.hole.translation.vector;
+            p.vector = h + axis * axis.dot(&(p.vector - h));
+        }
+        self.start = Pose::from_parts(p, ctx.hole.rotation);
         self.started_s = ctx.time_s;
         Ok(())
     }

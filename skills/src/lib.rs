@@ -1,4 +1,5 @@
-//! The insertion primitives: the leaves a tree uses to move the robot.
+//! The insertion primitives: the leaves a tree uses to move the robot, and the force-based
+//! insertion state detector ([`state`]).
 //!
 //! Every primitive works in the task's nominal hole frame H (origin at the hole's entry, z into
 //! the hole) and writes the impedance set-point, stiffness, damping and feed-forward wrench of
@@ -7,14 +8,17 @@
 
 mod approach;
 mod contact;
+mod expert_insert;
 mod factory;
 mod motion;
 mod policy_insert;
 mod push_insert;
+pub mod state;
 mod wiggle;
 
 pub use approach::Approach;
 pub use contact::Contact;
+pub use expert_insert::{ExpertInsert, search_wrench};
 pub use factory::SkillFactory;
 pub use policy_insert::PolicyInsert;
 pub use push_insert::PushInsert;
@@ -30,6 +34,7 @@ pub fn factories() -> Vec<Arc<dyn PrimitiveFactory>> {
         Arc::new(contact::factory()),
         Arc::new(wiggle::factory()),
         Arc::new(push_insert::factory()),
+        Arc::new(expert_insert::factory()),
         Arc::new(policy_insert::factory()),
     ]
 }

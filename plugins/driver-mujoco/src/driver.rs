@@ -36,11 +36,11 @@ pub const PARAMS: &[ParamSpec] = &[
         "Per-trial hole perturbation: uniform in +-this along the hole's x and y",
     ),
     ParamSpec::scalar(
-        "hole_yaw_deg",
-        "deg",
-        2.0,
+        "hole_yaw_rad",
+        "rad",
+        PI / 90.0,
         0.0,
-        45.0,
+        0.785,
         "Per-trial hole perturbation: uniform rotation in +-this about the hole axis",
     ),
     ParamSpec::scalar(
@@ -60,11 +60,11 @@ pub const PARAMS: &[ParamSpec] = &[
         "Start pose: seeded uniform offset in +-this along the hole's x and y",
     ),
     ParamSpec::scalar(
-        "start_yaw_deg",
-        "deg",
+        "start_yaw_rad",
+        "rad",
         0.0,
         0.0,
-        45.0,
+        0.785,
         "Start pose: seeded uniform rotation in +-this about the hole axis",
     ),
     ParamSpec::scalar(
@@ -114,14 +114,14 @@ pub const PARAMS: &[ParamSpec] = &[
 pub struct DriverConfig {
     /// Hole perturbation half-range along the hole's x and y [m].
     pub hole_offset_xy_m: f64,
-    /// Hole perturbation half-range about the hole axis [deg].
-    pub hole_yaw_deg: f64,
+    /// Hole perturbation half-range about the hole axis [rad].
+    pub hole_yaw_rad: f64,
     /// Start height of the TCP above the nominal entry [m].
     pub start_height_m: f64,
     /// Start offset half-range along the hole's x and y [m].
     pub start_offset_xy_m: f64,
-    /// Start rotation half-range about the hole axis [deg].
-    pub start_yaw_deg: f64,
+    /// Start rotation half-range about the hole axis [rad].
+    pub start_yaw_rad: f64,
     /// F/T noise std (force) [N].
     pub ft_noise_force_n: f64,
     /// F/T noise std (torque) [Nm].
@@ -147,10 +147,10 @@ impl DriverConfig {
         p.fill_defaults(PARAMS);
         Self {
             hole_offset_xy_m: p.scalar("hole_offset_xy_m"),
-            hole_yaw_deg: p.scalar("hole_yaw_deg"),
+            hole_yaw_rad: p.scalar("hole_yaw_rad"),
             start_height_m: p.scalar("start_height_m"),
             start_offset_xy_m: p.scalar("start_offset_xy_m"),
-            start_yaw_deg: p.scalar("start_yaw_deg"),
+            start_yaw_rad: p.scalar("start_yaw_rad"),
             ft_noise_force_n: p.scalar("ft_noise_force_n"),
             ft_noise_torque_nm: p.scalar("ft_noise_torque_nm"),
             ft_drift_force: p.scalar("ft_drift_force_n_per_sqrt_s"),
@@ -161,16 +161,16 @@ impl DriverConfig {
 
     /// No perturbation, no start offset, no sensor noise (for tests and pictures).
     pub fn unperturbed() -> Self {
-        Self { hole_offset_xy_m: 0.0, hole_yaw_deg: 0.0, ..Self::default() }
+        Self { hole_offset_xy_m: 0.0, hole_yaw_rad: 0.0, ..Self::default() }
     }
 
     fn check(&self) -> Result<(), String> {
         let vals = [
             ("hole_offset_xy_m", self.hole_offset_xy_m),
-            ("hole_yaw_deg", self.hole_yaw_deg),
+            ("hole_yaw_rad", self.hole_yaw_rad),
             ("start_height_m", self.start_height_m),
             ("start_offset_xy_m", self.start_offset_xy_m),
-            ("start_yaw_deg", self.start_yaw_deg),
+            ("start_yaw_rad", self.start_yaw_rad),
             ("ft_noise_force_n", self.ft_noise_force_n),
             ("ft_noise_torque_nm", self.ft_noise_torque_nm),
             ("ft_drift_force_n_per_sqrt_s", self.ft_drift_force),
@@ -629,10 +629,10 @@ impl RobotDriver for MujocoDriver {
         let c = self.config.clone();
         let hx = self.uniform(c.hole_offset_xy_m);
         let hy = self.uniform(c.hole_offset_xy_m);
-        let hyaw = self.uniform(c.hole_yaw_deg).to_radians();
+        let hyaw = self.uniform(c.hole_yaw_rad);
         let sx = self.uniform(c.start_offset_xy_m);
         let sy = self.uniform(c.start_offset_xy_m);
-        let syaw = self.uniform(c.start_yaw_deg).to_radians();
+        let syaw = self.uniform(c.start_yaw_rad);
         let true_hole = self.nominal_hole
             * Isometry3::from_parts(
                 Translation3::new(hx, hy, 0.0),

@@ -1,0 +1,104 @@
+//! `tacdiff optimize`: CMA-ES over the expert's 18 search parameters (crate tacdiff-experiment).
+
+use super::report;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use tacdiff_core::task::{Override, load_task};
+use tacdiff_experiment::{Settings, Space, optimise, values_yaml};
+
+pub struct OptimizeArgs {
+    pub task: PathBuf,
+    pub set: Vec<String>,
+    pub generations: usize,
+    pub population: usize,
+    pub seeds: usize,
+    pub base_seed: u64,
+    pub jobs: usize,
+    pub sigma: f64,
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
+    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
+    let (mut registry, errors) = crate::registry::registry();
+    for e in errors {
+        tracing::warn!("{e}");
+    }
+    let task = match load_task(&args.task, &overrides, &mut registry) {
+        Ok(t) => t,
+        Err(d) => return Ok(report(&d)),
+    };
+    let space = Space::expert18();
+    let settings = Settings {
+        generations: args.generations,
+        population: args.population,
+        seeds: args.seeds,
+        base_seed: args.base_seed,
+        jobs: args.jobs,
+        sigma: args.sigma,
+        optimiser_seed: 1,
+    };
+    let total = (settings.generations * settings.population) as u64;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} candidates {pos}/{len} [{elapsed_precise}] {wide_bar} eta {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let libs: Vec<PathBuf> =
+        task.spec.plugins.iter().map(|l| tacdiff_core::tree::load::relative(&task.path, l)).collect();
+    let make_registry = || {
+        let mut r = crate::registry::registry().0;
+        for l in &libs {
+            let _ = r.load(l);
+        }
+        r
+    };
+    let on_eval = || bar.inc(1);
+    let mut on_gen = |p: &tacdiff_experiment::Progress| {
+        let line = format!(
+            "generation {:>3}: best cost {:.4} ({}/{} successes), generation mean {:.4}",
+            p.generation, p.best_cost, p.best_successes, p.trials, p.generation_mean
+        );
+        if bar.is_hidden() {
+            eprintln!("{line}");
+        } else {
+            bar.println(line);
+        }
+        bar.set_message(format!("best {:.3}", p.best_cost));
+    };
+    let outcome = optimise(&task, &space, &settings, &make_registry, &on_eval, &mut on_gen)
+        .map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let yaml = values_yaml(&task, &space, &outcome.values).map_err(|e| e.to_string())?;
+    println!(
+        "start: cost {:.4} ({}/{} successes); best: cost {:.4} ({}/{} successes)",
+        outcome.start.cost,
+        outcome.start.successes,
+        outcome.start.trials,
+        outcome.evaluation.cost,
+        outcome.evaluation.successes,
+        outcome.evaluation.trials
+    );
+    let header = format!(
+        "# tacdiff optimize {}: best of {} generations x {} candidates, {} seeds each from {}; cost {:.4}, {}/{} successes\n",
+        args.task.display(),
+        outcome.history.len(),
+        settings.population,
+        settings.seeds,
+        settings.base_seed,
+        outcome.evaluation.cost,
+        outcome.evaluation.successes,
+        outcome.evaluation.trials
+    );
+    match &args.out {
+        Some(p) => {
+            std::fs::write(p, format!("{header}{yaml}")).map_err(|e| format!("{}: {e}", p.display()))?;
+            println!("parameters written to {}", p.display());
+        }
+        None => print!("{header}{yaml}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
