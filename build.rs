@@ -1,10 +1,16 @@
-//! Lets the `tacdiff` binary, its tests and benchmarks find the project-local native runtimes
-//! (set up by `.ci/setup`) without LD_LIBRARY_PATH: an rpath per runtime folder.
+//! Lets the `tacdiff` binary, its tests and benchmarks find the project-local MuJoCo library (set
+//! up by `.ci/setup`; `.cargo/config.toml` names its folder) without LD_LIBRARY_PATH.
+
+use std::path::PathBuf;
 
 fn main() {
-    let root = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into());
-    for lib in [".runtime/mujoco/lib"] {
-        println!("cargo:rustc-link-arg=-Wl,-rpath,{root}/{lib}");
-    }
+    println!("cargo:rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
     println!("cargo:rerun-if-changed=build.rs");
+    let lib = match std::env::var_os("MUJOCO_DYNAMIC_LINK_DIR") {
+        Some(dir) => PathBuf::from(dir),
+        None => PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_default())
+            .join(".runtime/mujoco/lib"),
+    };
+    let lib = lib.canonicalize().unwrap_or(lib);
+    println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib.display());
 }

@@ -56,6 +56,67 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Tune the expert's 18 search parameters (expert_insert: 6 amplitudes, 5 frequencies,
+    /// 5 phases, 2 stiffnesses) by CMA-ES over seeded trials; cost time/15 on success, 1 + pose
+    /// error on failure. Writes the best parameters as YAML.
+    ///
+    ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out best.yaml
+    Optimize {
+        /// The task file (its tree must contain an `expert_insert` action).
+        task: PathBuf,
+        /// Override a task field: KEY=VALUE with a dotted key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// CMA-ES generations (updates).
+        #[arg(long, default_value_t = 20)]
+        generations: usize,
+        /// Candidates per generation.
+        #[arg(long, default_value_t = 12)]
+        population: usize,
+        /// Seeded trials per candidate.
+        #[arg(long, default_value_t = 4)]
+        seeds: usize,
+        /// First seed of the trials (kept apart from the evaluation seeds 0..99).
+        #[arg(long, default_value_t = 1000)]
+        base_seed: u64,
+        /// Parallel workers.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Initial CMA-ES step size, as a fraction of each parameter's range.
+        #[arg(long, default_value_t = 0.15)]
+        sigma: f64,
+        /// Write the best parameters (YAML) here instead of printing them.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Record expert demonstrations into a LeRobot v3.0 dataset (Parquet, one frame per 1 kHz tick).
+    ///
+    /// Episode k runs from seed S + k; failed episodes are kept and marked. Rerunning on the same
+    /// folder continues where it stopped (an interrupted run loses at most the episodes in progress).
+    /// Example:
+    ///   tacdiff collect trees/tasks/cuboid-expert.yaml --episodes 1500 --out out/cuboid-demos --jobs 2
+    Collect {
+        /// The task file.
+        task: PathBuf,
+        /// Episodes the dataset should hold (those already in DIR count).
+        #[arg(long)]
+        episodes: u64,
+        /// The dataset folder (created, or continued).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Parallel workers, each with its own driver (simulation only).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Override a task field: KEY=VALUE with a dotted key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Inspect a recorded dataset: summary, or a plot of one episode.
+    Dataset {
+        /// What to do.
+        #[command(subcommand)]
+        action: DatasetCommand,
+    },
     /// List the plugins: built-in and those found on TACDIFF_PLUGIN_PATH.
     Plugins {
         /// As JSON: a list of {name, kind, api_version, source}.
@@ -113,5 +174,33 @@ pub enum SimCommand {
         /// Output folder.
         #[arg(short, long, default_value = "out/snapshots")]
         out: PathBuf,
+    },
+}
+
+/// `tacdiff dataset` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum DatasetCommand {
+    /// Draw one episode's 24 signals (external and internal wrench, twist, action) against time,
+    /// primitive phases shaded, into a PNG.
+    Plot {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Episode number.
+        #[arg(long)]
+        episode: u64,
+        /// Output PNG (default: episode-K.png).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
+    /// Summarise a dataset: episodes, success rate, frames, files, size, features.
+    Info {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// As JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also list every episode (seed, outcome, length).
+        #[arg(long)]
+        episodes: bool,
     },
 }

@@ -119,11 +119,12 @@ fn a_bad_override_is_a_located_error() {
 
 #[test]
 fn tree_draws_graphviz() {
-    let out = tacdiff(&["tree", "trees/tasks/point-mass-expert.yaml", "--dot"]);
+    let out = tacdiff(&["tree", "trees/diffusion-insertion.yaml", "--dot"]);
     assert!(out.status.success());
     let dot = text(&out.stdout);
-    assert!(dot.starts_with("digraph"));
-    for label in ["approach", "contact", "push_insert", "wiggle", "timeout 2 s"] {
+    assert!(dot.starts_with("digraph \"diffusion-insertion\""));
+    assert!(dot.contains("n0 -> n1;"));
+    for label in ["approach", "contact", "policy_insert"] {
         assert!(dot.contains(label), "{label} missing from\n{dot}");
     }
 }

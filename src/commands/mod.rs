@@ -1,5 +1,8 @@
 //! One module per subcommand.
 
+mod collect;
+mod dataset;
+mod optimize;
 mod plugins;
 mod reference;
 mod run;
@@ -29,6 +32,28 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Run { task, trials, seed, set, jobs, trace, json } => {
             run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json })
         }
+        Command::Optimize { task, set, generations, population, seeds, base_seed, jobs, sigma, out } => {
+            optimize::run(optimize::OptimizeArgs {
+                task,
+                set,
+                generations,
+                population,
+                seeds,
+                base_seed,
+                jobs,
+                sigma,
+                out,
+            })
+        }
+        Command::Collect { task, episodes, out, jobs, set } => {
+            collect::run(collect::CollectArgs { task, episodes, out, jobs, set })
+        }
+        Command::Dataset { action } => match action {
+            crate::cli::DatasetCommand::Plot { dir, episode, out } => {
+                dataset::plot(&dir, episode, out.as_deref())
+            }
+            crate::cli::DatasetCommand::Info { dir, json, episodes } => dataset::info(&dir, json, episodes),
+        },
         Command::Plugins { json, load } => plugins::run(json, &load),
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),

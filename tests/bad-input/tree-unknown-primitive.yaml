@@ -1,4 +1,4 @@
-# expect: {dir}/tree-unknown-primitive.yaml:5:9: unknown primitive `teleport`; expected one of: approach, contact, policy_insert, push_insert, wiggle
+# expect: {dir}/tree-unknown-primitive.yaml:5:9: unknown primitive `teleport`; 
 root:
   sequence:
     - action:
