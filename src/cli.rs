@@ -117,6 +117,18 @@ pub enum Command {
         #[command(subcommand)]
         action: DatasetCommand,
     },
+    /// Benchmarks (speed is measured here, never in tests).
+    Bench {
+        /// What to measure.
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+    /// Diffusion models: evaluate one on an observation.
+    Model {
+        /// What to do.
+        #[command(subcommand)]
+        action: ModelCommand,
+    },
     /// List the plugins: built-in and those found on TACDIFF_PLUGIN_PATH.
     Plugins {
         /// As JSON: a list of {name, kind, api_version, source}.
@@ -202,5 +214,50 @@ pub enum DatasetCommand {
         /// Also list every episode (seed, outcome, length).
         #[arg(long)]
         episodes: bool,
+    },
+}
+
+/// `tacdiff bench` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Full 50 (+8)-step actions per second for DF1..DF4 (random weights) and the released graphs
+    /// (when ../shared/reference/tacdiffusion-onnx exists), every variant side by side in one run:
+    /// median and p10/p90.
+    Inference {
+        /// Seconds of timing per (model, variant).
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+        /// All native variants (f32/f16/bf16/int8 on 1 and 2 threads), not just the exact ones.
+        #[arg(long)]
+        all_variants: bool,
+        /// As JSON: a list of {model, neurons, backend, network_calls, actions_per_s_median, ...}.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `tacdiff model` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Run K actions for one observation and print {"mean": [6], "std": [6], "backend": ...}.
+    /// MODEL is a project model (.safetensors with its config beside it) or a released .onnx graph.
+    Eval {
+        /// The model file.
+        model: PathBuf,
+        /// 36 comma-separated values: the current observation, then the one 6 ticks back.
+        #[arg(long, allow_hyphen_values = true)]
+        obs: String,
+        /// Number of sampled actions.
+        #[arg(long, default_value_t = 100)]
+        samples: usize,
+        /// Seed of the sampling noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Backend (this build: native).
+        #[arg(long, default_value = "native")]
+        backend: String,
+        /// Print JSON (the only format).
+        #[arg(long)]
+        json: bool,
     },
 }

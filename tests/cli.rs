@@ -173,3 +173,49 @@ fn sim_export_writes_mjcf() {
     assert!(xml.contains("<mujoco") && xml.contains("</mujoco>"));
     let _ = std::fs::remove_file(out);
 }
+
+#[test]
+fn model_eval_refuses_bad_input_cleanly() {
+    let obs3 = "1,2,3";
+    let out = tacdiff(&["model", "eval", "no-such-model.safetensors", "--obs", obs3]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("36 values"), "{}", text(&out.stderr));
+    let obs = vec!["0.0"; 36].join(",");
+    let out = tacdiff(&["model", "eval", "no-such-model.safetensors", "--obs", &obs]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("no-such-model"), "{}", text(&out.stderr));
+    assert!(!text(&out.stderr).contains("panicked"));
+}
+
+#[test]
+fn model_eval_runs_a_released_graph_natively() {
+    let released = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/reference/tacdiffusion-onnx/TacDiffusion_model_128.onnx");
+    if !released.is_file() {
+        eprintln!(
+            "skipped: {} not found (the authors' released models are external fixtures)",
+            released.display()
+        );
+        return;
+    }
+    let obs = vec!["0.1"; 36].join(",");
+    let out = tacdiff(&[
+        "model",
+        "eval",
+        &released.display().to_string(),
+        "--obs",
+        &obs,
+        "--samples",
+        "50",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let mean = v["mean"].as_array().expect("mean");
+    let std = v["std"].as_array().expect("std");
+    assert_eq!((mean.len(), std.len()), (6, 6));
+    assert!(mean.iter().chain(std).all(|x| x.as_f64().is_some_and(f64::is_finite)));
+    assert!(std.iter().any(|s| s.as_f64().unwrap_or(0.0) > 0.0), "sampling noise must spread the actions");
+}

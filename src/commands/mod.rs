@@ -2,6 +2,7 @@
 
 mod collect;
 mod dataset;
+mod model;
 mod optimize;
 mod plugins;
 mod reference;
@@ -53,6 +54,16 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 dataset::plot(&dir, episode, out.as_deref())
             }
             crate::cli::DatasetCommand::Info { dir, json, episodes } => dataset::info(&dir, json, episodes),
+        },
+        Command::Bench { what } => match what {
+            crate::cli::BenchCommand::Inference { seconds, all_variants, json } => {
+                model::bench_inference(seconds, json, all_variants)
+            }
+        },
+        Command::Model { action } => match action {
+            crate::cli::ModelCommand::Eval { model: m, obs, samples, seed, backend, json: _ } => {
+                model::eval(&m, &obs, samples, seed, &backend)
+            }
         },
         Command::Plugins { json, load } => plugins::run(json, &load),
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),

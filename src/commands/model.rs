@@ -1,0 +1,109 @@
+//! `tacdiff bench inference` and `tacdiff model eval`: the diffusion policy's speed and its
+//! action distribution, on the project's models and on the authors' released graphs.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use tacdiff_diffusion_model::Model;
+use tacdiff_policy_native::bench::{self, BenchRow};
+use tacdiff_policy_native::{NativeOptions, NativePolicy, Precision};
+
+/// Where the released graphs are looked for (test fixtures, never copied into the repository).
+fn released_dir() -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let d = root.join("../shared/reference/tacdiffusion-onnx");
+    d.is_dir().then_some(d)
+}
+
+/// A model from a safetensors file (the project's) or an ONNX file (the released whole-sampler
+/// graphs, whose weights are read as native weights).
+pub fn load_model(path: &Path) -> Result<Model, String> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("onnx") => {
+            tacdiff_diffusion_model::onnx::import(path).map(|i| i.model).map_err(|e| e.to_string())
+        }
+        _ => Model::load(path).map_err(|e| e.to_string()),
+    }
+}
+
+fn row_json(r: &BenchRow, calls: usize) -> serde_json::Value {
+    serde_json::json!({
+        "model": r.model, "neurons": r.hidden, "backend": "native", "variant": r.variant,
+        "isa": format!("{:?}", r.isa), "network_calls": calls,
+        "actions_per_s_median": r.median, "actions_per_s_p10": r.p10, "actions_per_s_p90": r.p90,
+        "actions": r.actions, "max_rel_err_vs_reference": r.max_rel_err, "weight_mb_per_call": r.step_bytes as f64 / 1e6,
+    })
+}
+
+/// `tacdiff bench inference`.
+pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<ExitCode, String> {
+    let mut models = bench::random_df_models(&[1, 2, 3, 4], 7).map_err(|e| e.to_string())?;
+    match released_dir() {
+        Some(d) => {
+            for (n, k) in [(128, 1), (256, 2), (512, 3)] {
+                let p = d.join(format!("TacDiffusion_model_{n}.onnx"));
+                if p.is_file() {
+                    models.push((format!("released-DF{k}"), load_model(&p)?));
+                }
+            }
+        }
+        None => eprintln!("note: ../shared/reference/tacdiffusion-onnx not found: released-DF rows skipped"),
+    }
+    let base = NativeOptions::default();
+    let variants: Vec<(String, NativeOptions)> = if all_variants {
+        bench::default_variants()
+    } else {
+        vec![
+            ("f32 1T".into(), base),
+            ("f32 2T".into(), NativeOptions { threads: 2, ..base }),
+            ("f16 1T".into(), NativeOptions { precision: Precision::F16, ..base }),
+        ]
+    };
+    eprintln!("timing {} models x {} variants, {seconds} s each ...", models.len(), variants.len());
+    let rows = bench::run(&models, &variants, seconds, 2).map_err(|e| e.to_string())?;
+    let calls = models.first().map_or(58, |(_, m)| m.config.steps + m.config.extra_steps);
+    if json {
+        let v: Vec<_> = rows.iter().map(|r| row_json(r, calls)).collect();
+        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+    } else {
+        print!("{}", bench::format_table(&rows));
+        println!("backend: native (pure Rust). onnx and torch backends are not built yet; see README.");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `tacdiff model eval`.
+pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -> Result<ExitCode, String> {
+    if backend != "native" {
+        return Err(format!("backend `{backend}` is not available in this build (available: native)"));
+    }
+    let x: Vec<f32> = obs
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().map_err(|_| format!("--obs: `{v}` is not a number")))
+        .collect::<Result<_, _>>()?;
+    if x.len() != 36 {
+        return Err(format!("--obs needs 36 values (current then previous observation), got {}", x.len()));
+    }
+    if samples == 0 {
+        return Err("--samples must be at least 1".into());
+    }
+    let m = load_model(model)?;
+    let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })
+        .map_err(|e| e.to_string())?;
+    let mut sum = [0f64; 6];
+    let mut sq = [0f64; 6];
+    for _ in 0..samples {
+        let a = p.act_slice(&x).map_err(|e| e.to_string())?;
+        for i in 0..6 {
+            sum[i] += a[i] as f64;
+            sq[i] += (a[i] as f64).powi(2);
+        }
+    }
+    let n = samples as f64;
+    let mean: Vec<f64> = sum.iter().map(|s| s / n).collect();
+    let std: Vec<f64> = sq.iter().zip(&mean).map(|(q, m)| (q / n - m * m).max(0.0).sqrt()).collect();
+    println!(
+        "{}",
+        serde_json::json!({"mean": mean, "std": std, "backend": backend, "samples": samples, "model": model.display().to_string()})
+    );
+    Ok(ExitCode::SUCCESS)
+}
