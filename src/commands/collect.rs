@@ -1,11 +1,9 @@
 //! `tacdiff collect`: expert demonstrations into a LeRobot v3.0 dataset.
 
-use super::report;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tacdiff_core::task::{Override, load_task};
 use tacdiff_recorder::{CollectOptions, Progress, collect};
 
 pub struct CollectArgs {
@@ -29,14 +27,9 @@ pub fn size_text(bytes: u64) -> String {
 }
 
 pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
-    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
-    let (mut registry, errors) = crate::registry::registry();
-    for e in errors {
-        tracing::warn!("{e}");
-    }
-    let task = match load_task(&args.task, &overrides, &mut registry) {
+    let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
-        Err(d) => return Ok(report(&d)),
+        Err(code) => return Ok(code),
     };
     let options = CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), ..Default::default() };
     let bar = ProgressBar::new(args.episodes);

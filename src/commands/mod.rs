@@ -26,6 +26,24 @@ pub fn report(d: &Diagnostics) -> ExitCode {
     ExitCode::from(EXIT_INVALID)
 }
 
+/// Loads a task with `--set` overrides and the registry it was checked against. `Err(code)`
+/// carries the exit status after the diagnostics were printed.
+pub fn load_task_with(
+    task: &std::path::Path,
+    set: &[String],
+) -> Result<Result<(tacdiff_core::task::LoadedTask, tacdiff_core::plugin::Registry), ExitCode>, String> {
+    let overrides: Vec<tacdiff_core::task::Override> =
+        set.iter().map(|s| tacdiff_core::task::Override::parse(s)).collect::<Result<_, _>>()?;
+    let (mut registry, errors) = crate::registry::registry();
+    for e in errors {
+        tracing::warn!("{e}");
+    }
+    Ok(match tacdiff_core::task::load_task(task, &overrides, &mut registry) {
+        Ok(t) => Ok((t, registry)),
+        Err(d) => Err(report(&d)),
+    })
+}
+
 /// Runs a subcommand.
 pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
     match cmd {

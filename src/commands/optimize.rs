@@ -1,10 +1,8 @@
 //! `tacdiff optimize`: CMA-ES over the expert's 18 search parameters (crate tacdiff-experiment).
 
-use super::report;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tacdiff_core::task::{Override, load_task};
 use tacdiff_experiment::{Settings, Space, optimise, values_yaml};
 
 pub struct OptimizeArgs {
@@ -20,14 +18,9 @@ pub struct OptimizeArgs {
 }
 
 pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
-    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
-    let (mut registry, errors) = crate::registry::registry();
-    for e in errors {
-        tracing::warn!("{e}");
-    }
-    let task = match load_task(&args.task, &overrides, &mut registry) {
+    let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
-        Err(d) => return Ok(report(&d)),
+        Err(code) => return Ok(code),
     };
     let space = Space::expert18();
     let settings = Settings {

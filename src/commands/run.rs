@@ -1,6 +1,5 @@
 //! `tacdiff run`.
 
-use super::report;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,9 +7,11 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use tacdiff_core::executor::{EndReason, Trace, TrialOutcome};
-use tacdiff_core::task::{LoadedTask, Override, load_task};
+use tacdiff_core::executor::{Trace, TrialOutcome};
+use tacdiff_core::task::LoadedTask;
 use tacdiff_core::timing::TickTimer;
+use tacdiff_recorder::reason_text;
+use tacdiff_recorder::schema::OBSERVATION_NAMES;
 
 pub struct RunArgs {
     pub task: PathBuf,
@@ -22,42 +23,12 @@ pub struct RunArgs {
     pub json: bool,
 }
 
-fn reason_text(r: &EndReason) -> String {
-    match r {
-        EndReason::Success => "success".into(),
-        EndReason::TimeLimit => "time limit".into(),
-        EndReason::TreeFailed => "tree failed".into(),
-        EndReason::TreeEndedShort => "tree ended short of the goal".into(),
-        EndReason::Error(m) => format!("error: {m}"),
-    }
-}
-
 fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join(format!("trace-seed-{seed}.csv"));
     let mut f = std::io::BufWriter::new(std::fs::File::create(&path)?);
-    let names = [
-        "f_ext_x",
-        "f_ext_y",
-        "f_ext_z",
-        "tau_ext_x",
-        "tau_ext_y",
-        "tau_ext_z",
-        "f_in_x",
-        "f_in_y",
-        "f_in_z",
-        "tau_in_x",
-        "tau_in_y",
-        "tau_in_z",
-        "v_x",
-        "v_y",
-        "v_z",
-        "omega_x",
-        "omega_y",
-        "omega_z",
-    ];
     write!(f, "time_s")?;
-    for n in names {
+    for n in OBSERVATION_NAMES {
         write!(f, ",{n}")?;
     }
     for n in [
@@ -149,14 +120,9 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode, String> {
-    let overrides: Vec<Override> = args.set.iter().map(|s| Override::parse(s)).collect::<Result<_, _>>()?;
-    let (mut registry, errors) = crate::registry::registry();
-    for e in errors {
-        tracing::warn!("{e}");
-    }
-    let task = match load_task(&args.task, &overrides, &mut registry) {
+    let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
-        Err(d) => return Ok(report(&d)),
+        Err(code) => return Ok(code),
     };
     let trials = args.trials.unwrap_or(task.spec.trials).max(1);
     let base = args.seed.unwrap_or(task.spec.seed);

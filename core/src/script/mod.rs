@@ -62,6 +62,12 @@ pub struct ScriptError {
     pub message: String,
 }
 
+impl From<ScriptError> for crate::diag::Diagnostic {
+    fn from(e: ScriptError) -> Self {
+        Self { file: e.file, line: e.line, col: e.col, message: e.message }
+    }
+}
+
 /// Where a piece of script text sits in its file, so Rhai's positions become file positions.
 #[derive(Clone, Debug)]
 pub struct ScriptOrigin {

@@ -209,7 +209,7 @@ pub fn load_task(
         match Condition::compile(&engine, src, origin.clone()) {
             Ok(_) => Some(origin),
             Err(e) => {
-                diags.push(Diagnostic { file: e.file, line: e.line, col: e.col, message: e.message });
+                diags.push(e.into());
                 None
             }
         }

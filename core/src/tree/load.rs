@@ -288,12 +288,7 @@ impl Loader<'_> {
                     ScriptOrigin { file: map.file().to_path_buf(), line, col: col + "condition: ".len() };
                 if let Err(e) = self.expr.engine.engine().compile_expression(src) {
                     let err = origin.error(e.position(), format!("condition `{src}`: {}", e.0));
-                    self.diags.push(crate::diag::Diagnostic {
-                        file: err.file,
-                        line: err.line,
-                        col: err.col,
-                        message: err.message,
-                    });
+                    self.diags.push(err.into());
                     return None;
                 }
                 Some(self.push(NodeKind::Condition { source: src.clone(), origin }, src.clone(), map, path))

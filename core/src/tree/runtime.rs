@@ -153,12 +153,7 @@ impl Builder<'_> {
                         LeafKind::Condition(self.conditions.len() - 1)
                     }
                     Err(e) => {
-                        self.diags.push(Diagnostic {
-                            file: e.file,
-                            line: e.line,
-                            col: e.col,
-                            message: e.message,
-                        });
+                        self.diags.push(e.into());
                         LeafKind::Wait(0.0)
                     }
                 }
@@ -190,12 +185,7 @@ impl Builder<'_> {
                         LeafKind::Primitive(self.primitives.len() - 1)
                     }
                     Err(e) => {
-                        self.diags.push(Diagnostic {
-                            file: e.file,
-                            line: e.line,
-                            col: e.col,
-                            message: e.message,
-                        });
+                        self.diags.push(e.into());
                         LeafKind::Wait(0.0)
                     }
                 }
