@@ -9,6 +9,8 @@
 //! - [`Schedule`]: the DDPM schedule (beta[0] = b1, alpha_bar includes index 0).
 //! - [`Model::forward`] and [`Model::sample`]: the reference f32 forward pass and sampler.
 //! - [`noise`]: the seeded noise every backend draws the same way.
+//! - `export` (feature `onnx`): writes ONNX graphs of one estimator call and of the whole
+//!   sampler (noise as an input).
 //!
 //! The network (per call, on input x = (o, o_prev), noisy action y, t = i / T):
 //! x_e = -E_x(o), x_prev_e = -E_x(o_prev) (one shared embedding Linear(18,128), LeakyReLU(0.01),
@@ -18,6 +20,8 @@
 
 mod config;
 mod error;
+#[cfg(feature = "onnx")]
+pub mod export;
 mod forward;
 mod io;
 pub mod layout;
