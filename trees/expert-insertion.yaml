@@ -1,25 +1,27 @@
 name: expert-insertion
 description: >
-  The expert baseline (the reference skill FFInsertion with state detection, mode 1): approach
-  and contact (the shared subtree), then expert_insert: while the force/motion state detector
-  says the peg rests or jams on the lip it searches (oscillating feed-forward wrench search_a,
-  search_f, search_phi under the search stiffness, plus a lateral push away from the contact's
-  centre of pressure), and once the peg slides in it pushes straight in under the insertion
-  stiffness. Search parameters: `tacdiff optimize trees/tasks/cuboid-expert.yaml`.
+  The expert baseline for prismatic pegs in a hole perturbed in position and yaw: approach and
+  contact (the shared subtree), then corner-first tilted insertion (corner_insert). The peg is
+  lifted, shifted 3.5 mm towards the hole centre and tilted 0.12 rad about a face diagonal so that
+  one corner of its bottom face lies over the hole whatever the perturbation; pushed down, that
+  corner drops into the hole, and a lateral push (5 N along +x and +y, laterally compliant) slides
+  it into the hole's corner, which registers x and y. The peg is then stood up about that corner
+  with zero rotational stiffness about the hole axis, so the two walls turn its yaw into the
+  hole's, and pushed in with a small oscillating yaw torque that frees a peg resting on the lip
+  with a residual yaw error.
 root:
   sequence:
     - subtree: approach-contact.yaml
     - action:
-        primitive: expert_insert
+        primitive: corner_insert
         params:
-          push_n: 10
           depth_m: 0.02
-          # Best of `tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20
-          # --population 12 --seeds 4` (seeds 1000-1003): cost 1.912, 0/4 successes.
-          search_amplitude: [0.0, 3.0357, 2.866, 0.0, 0.6793, 0.5629]
-          search_frequency_hz: [2.2804, 0.9367, 0.0905, 1.4264, 0.0, 0.4]
-          search_phase_rad: [0.0, 0.4017, 0.0, 2.0473, 1.3355, 0.3794]
-          search_stiffness: [1475.9122, 1475.9122, 0, 2.0, 2.0, 2.0]
-          insert_stiffness: [500, 500, 0, 800, 800, 800]
-          centring_force_n: 4
-          mode: 1
+          corner_m: [0.0175, 0.0125]
+          offset_m: 0.0035
+          tilt_rad: 0.12
+          push_n: 10
+          slide_push_n: 5
+          corner_force_n: 5
+          slide_stiffness: [0, 0, 0, 100, 100, 0]
+          yaw_torque_nm: 0.05
+          yaw_frequency_hz: 1.0

@@ -8,6 +8,7 @@
 
 mod approach;
 mod contact;
+mod corner_insert;
 mod expert_insert;
 mod factory;
 mod motion;
@@ -18,6 +19,7 @@ mod wiggle;
 
 pub use approach::Approach;
 pub use contact::Contact;
+pub use corner_insert::CornerInsert;
 pub use expert_insert::{ExpertInsert, search_wrench};
 pub use factory::SkillFactory;
 pub use policy_insert::PolicyInsert;
@@ -35,6 +37,7 @@ pub fn factories() -> Vec<Arc<dyn PrimitiveFactory>> {
         Arc::new(wiggle::factory()),
         Arc::new(push_insert::factory()),
         Arc::new(expert_insert::factory()),
+        Arc::new(corner_insert::factory()),
         Arc::new(policy_insert::factory()),
     ]
 }
