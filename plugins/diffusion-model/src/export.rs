@@ -367,11 +367,19 @@ pub fn sampler_graph(model: &Model, schedule: &Schedule) -> Result<ModelProto, M
     )))
 }
 
-fn write(proto: &ModelProto, path: &Path) -> Result<(), ModelError> {
-    let bytes = proto.write_to_bytes().map_err(|e| ModelError::Onnx {
-        path: path.display().to_string(),
+/// The graph type the builders return (`onnx_protobuf::ModelProto`).
+pub type OnnxModel = ModelProto;
+
+/// Serialises a graph to the ONNX file format.
+pub fn to_bytes(proto: &ModelProto) -> Result<Vec<u8>, ModelError> {
+    proto.write_to_bytes().map_err(|e| ModelError::Onnx {
+        path: "<memory>".into(),
         reason: format!("cannot serialise the graph: {e}"),
-    })?;
+    })
+}
+
+fn write(proto: &ModelProto, path: &Path) -> Result<(), ModelError> {
+    let bytes = to_bytes(proto)?;
     std::fs::write(path, bytes).map_err(|e| ModelError::Io { path: path.display().to_string(), source: e })
 }
 
