@@ -8,8 +8,8 @@
 //!   `noise` [1, noise_len] (layout of [`crate::noise`]: the initial y, then one z per call with
 //!   i > 1); output `output` [1, A] (raw units).
 //!
-//! Both graphs use opset 17 (IR version 8) and only standard operators: Gemm, MatMul-free
-//! linear layers (`Gemm` with `transB = 1` on the PyTorch `[out, in]` weights), LeakyRelu, Sin,
+//! Both graphs use opset 17 (IR version 8) and only standard operators: linear layers as
+//! `Gemm` with `transB = 1` on the PyTorch `[out, in]` weights, LeakyRelu, Sin,
 //! BatchNormalization in inference form (running statistics), exact GELU built from Erf,
 //! Concat, Reshape, Split, Neg and elementwise arithmetic. Every weight is stored once and read
 //! by every unrolled call; the schedule coefficients are f32 scalars from [`Schedule`], applied
