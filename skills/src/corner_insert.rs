@@ -35,7 +35,7 @@ const PARAMS: &[ParamSpec] = &[
         0.02,
         "shift of the peg towards the hole centre (along -x and -y) before the corner drops",
     ),
-    ParamSpec::scalar("tilt_rad", "rad", 0.12, 0.0, 0.5, "tilt about the axis across the face diagonal"),
+    ParamSpec::scalar("tilt_rad", "rad", 0.16, 0.0, 0.5, "tilt about the axis across the face diagonal"),
     ParamSpec::scalar("lift_m", "m", 0.003, 0.0, 0.05, "lift above the entry while tilting and shifting"),
     ParamSpec::scalar("tilt_time_s", "s", 0.6, 0.01, 10.0, "duration of the lift, shift and tilt"),
     ParamSpec::scalar(
@@ -114,6 +114,14 @@ const PARAMS: &[ParamSpec] = &[
         1e5,
         "stiffness K while sliding, standing up and pushing in (low about z: yaw compliance)",
     ),
+    ParamSpec::scalar(
+        "engaged_yaw_stiffness",
+        "Nm/rad",
+        1.0,
+        0.0,
+        1e4,
+        "rotational stiffness about the hole axis once deeper than engaged_depth_m (holds a round peg's yaw)",
+    ),
     ParamSpec::scalar("damping_ratio", "1", 2.5, 0.0, 10.0, "damping D = 2 zeta sqrt(K) (per unit mass)"),
     ParamSpec::scalar(
         "min_damping",
@@ -147,6 +155,7 @@ pub struct CornerInsert {
     yaw_tau: f64,
     yaw_f: f64,
     engaged: f64,
+    engaged_k_yaw: f64,
     t_stand: f64,
     push: f64,
     slide_push: f64,
@@ -181,6 +190,7 @@ pub(crate) fn factory() -> SkillFactory {
                 yaw_tau: p.scalar("yaw_torque_nm"),
                 yaw_f: p.scalar("yaw_frequency_hz"),
                 engaged: p.scalar("engaged_depth_m"),
+                engaged_k_yaw: p.scalar("engaged_yaw_stiffness"),
                 t_stand: p.scalar("stand_time_s"),
                 push: p.scalar("push_n"),
                 slide_push: p.scalar("slide_push_n"),
@@ -233,7 +243,9 @@ impl Primitive for CornerInsert {
                 Pose::from_parts(p.translation, self.upright),
                 Wrench::new(0.0, 0.0, self.push, 0.0, 0.0, 0.0),
             );
-            self.set_gains(cmd, &self.k_slide);
+            let mut k = self.k_slide;
+            k[5] = self.engaged_k_yaw;
+            self.set_gains(cmd, &k);
             return Ok(Status::Success);
         }
         if t < self.t_tilt {
@@ -265,7 +277,11 @@ impl Primitive for CornerInsert {
         // The lateral push is along the hole's x and y; the feed-forward is in the TCP frame.
         let f = ctx.state.pose.rotation.inverse() * (ctx.hole.rotation * Vector3::new(fx, fy, 0.0));
         still(cmd, Pose::from_parts(p.translation, rot), Wrench::new(f.x, f.y, f.z + push, 0.0, 0.0, tz));
-        self.set_gains(cmd, &self.k_slide);
+        let mut k = self.k_slide;
+        if ctx.depth_m >= self.engaged {
+            k[5] = self.engaged_k_yaw;
+        }
+        self.set_gains(cmd, &k);
         Ok(Status::Running)
     }
 }
