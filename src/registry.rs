@@ -11,6 +11,7 @@ pub fn registry() -> (Registry, Vec<PluginError>) {
     r.add_driver(Arc::new(tacdiff_driver_point_mass::PointMassFactory), PluginSource::BuiltIn);
     r.add_driver(Arc::new(tacdiff_driver_mujoco::MujocoDriverFactory::new()), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_native::NativeFactory), PluginSource::BuiltIn);
+    r.add_policy(Arc::new(tacdiff_policy_onnx::OnnxFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_expert::ExpertPolicyFactory), PluginSource::BuiltIn);
     for f in tacdiff_skills::factories() {
         r.add_primitive(f, PluginSource::BuiltIn);

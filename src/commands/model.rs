@@ -61,20 +61,68 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
     eprintln!("timing {} models x {} variants, {seconds} s each ...", models.len(), variants.len());
     let rows = bench::run(&models, &variants, seconds, 2).map_err(|e| e.to_string())?;
     let calls = models.first().map_or(58, |(_, m)| m.config.steps + m.config.extra_steps);
+    // ONNX Runtime on the project's whole-sampler export of the same models: one session call
+    // per action, the same 58 network calls.
+    let mut onnx_rows = Vec::new();
+    for (name, m) in &models {
+        match onnx_rates(m, seconds) {
+            Ok((median, p10, p90, actions)) => {
+                onnx_rows.push((name.clone(), m.config.hidden, median, p10, p90, actions))
+            }
+            Err(e) => {
+                eprintln!("note: onnx rows skipped: {e}");
+                break;
+            }
+        }
+    }
     if json {
-        let v: Vec<_> = rows.iter().map(|r| row_json(r, calls)).collect();
+        let mut v: Vec<_> = rows.iter().map(|r| row_json(r, calls)).collect();
+        for (name, n, median, p10, p90, actions) in &onnx_rows {
+            v.push(serde_json::json!({
+                "model": name, "neurons": n, "backend": "onnx", "variant": "ort 1T", "network_calls": calls,
+                "actions_per_s_median": median, "actions_per_s_p10": p10, "actions_per_s_p90": p90, "actions": actions,
+            }));
+        }
         println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
     } else {
         print!("{}", bench::format_table(&rows));
-        println!("backend: native (pure Rust). onnx and torch backends are not built yet; see README.");
+        for (name, n, median, p10, p90, actions) in &onnx_rows {
+            println!(
+                "{name:<14} {n:>5} onnx/ORT 1T (project export, one session call) median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)"
+            );
+        }
+        println!(
+            "backends: native (pure Rust), onnx (ONNX Runtime 1.31, the project's export). torch is not built yet."
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// Actions per second of ONNX Runtime on the project's sampler export of `m`: median, p10, p90.
+fn onnx_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String> {
+    let mut p = tacdiff_policy_onnx::OnnxPolicy::from_model(m, &tacdiff_policy_onnx::OnnxOptions::default())
+        .map_err(|e| e.to_string())?;
+    let obs = bench::sample_observation(1);
+    let _ = p.act_slice(&obs).map_err(|e| e.to_string())?;
+    let mut rates = Vec::new();
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs_f64() < seconds || rates.len() < 5 {
+        let t0 = std::time::Instant::now();
+        std::hint::black_box(p.act_slice(&obs).map_err(|e| e.to_string())?);
+        rates.push(1.0 / t0.elapsed().as_secs_f64());
+    }
+    rates.sort_by(|a, b| a.total_cmp(b));
+    let q = |f: f64| rates[((rates.len() - 1) as f64 * f).round() as usize];
+    Ok((q(0.5), q(0.1), q(0.9), rates.len()))
+}
+
+/// One sampled action per call.
+type Sampler = dyn FnMut(&[f32]) -> Result<[f32; 6], String>;
+
 /// `tacdiff model eval`.
 pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -> Result<ExitCode, String> {
-    if backend != "native" {
-        return Err(format!("backend `{backend}` is not available in this build (available: native)"));
+    if backend != "native" && backend != "onnx" {
+        return Err(format!("backend `{backend}` is not available in this build (available: native, onnx)"));
     }
     let x: Vec<f32> = obs
         .split(',')
@@ -86,13 +134,32 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
     if samples == 0 {
         return Err("--samples must be at least 1".into());
     }
-    let m = load_model(model)?;
-    let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })
+    // The onnx backend runs a released graph as it is (its noise is drawn inside the graph, so
+    // the seed does not reproduce it) or the project's sampler export of a safetensors model.
+    let mut act: Box<Sampler> = if backend == "onnx" {
+        let opts = tacdiff_policy_onnx::OnnxOptions { seed, ..Default::default() };
+        let mut p = if model.extension().and_then(|e| e.to_str()) == Some("onnx") {
+            tacdiff_policy_onnx::OnnxPolicy::load(model, &opts)
+        } else {
+            tacdiff_policy_onnx::OnnxPolicy::from_model(&load_model(model)?, &opts)
+        }
         .map_err(|e| e.to_string())?;
+        Box::new(move |x: &[f32]| p.act_slice(x).map_err(|e| e.to_string()))
+    } else {
+        let m = load_model(model)?;
+        let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })
+            .map_err(|e| e.to_string())?;
+        Box::new(move |x: &[f32]| {
+            let a = p.act_slice(x).map_err(|e| e.to_string())?;
+            let mut out = [0f32; 6];
+            out.copy_from_slice(&a[..6]);
+            Ok(out)
+        })
+    };
     let mut sum = [0f64; 6];
     let mut sq = [0f64; 6];
     for _ in 0..samples {
-        let a = p.act_slice(&x).map_err(|e| e.to_string())?;
+        let a = act(&x)?;
         for i in 0..6 {
             sum[i] += a[i] as f64;
             sq[i] += (a[i] as f64).powi(2);
