@@ -118,6 +118,17 @@ fn diffusion_task(extra: &str) -> String {
     )
 }
 
+/// The diffusion task with its tree replaced by `tree_yaml` (written beside the task).
+fn diffusion_task_with_tree(tree_yaml: &str) -> String {
+    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
+    let tree = dir.join("tree.yaml");
+    std::fs::write(&tree, tree_yaml).expect("write tree");
+    diffusion_task("")
+        .replace(&trees().join("diffusion-insertion.yaml").display().to_string(), &tree.display().to_string())
+}
+
+const POLICY_ONLY: &str = "root:\n  action: {primitive: policy_insert}\n";
+
 #[test]
 fn a_policy_at_100_hz_is_called_100_times_a_second_of_virtual_time() {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -160,13 +171,7 @@ fn the_hold_filter_passes_the_staircase_through() {
 fn a_non_finite_observation_is_refused_and_the_trial_ends_holding() {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);
-    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
-    let tree = dir.join("policy-only.yaml");
-    std::fs::write(&tree, "root:\n  action: {primitive: policy_insert}\n").expect("write tree");
-    let body = diffusion_task("").replace(
-        &trees().join("diffusion-insertion.yaml").display().to_string(),
-        &tree.display().to_string(),
-    );
+    let body = diffusion_task_with_tree(POLICY_ONLY);
     let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
     let mut exec = task.build_executor(&reg, false).expect("builds");
     let mut state = RobotState::default();
@@ -200,16 +205,8 @@ fn steady_ticks_do_not_allocate() {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);
     // A reactive tree with a Rhai condition over a running primitive, plus the policy and filter.
-    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
-    let tree = dir.join("tree.yaml");
-    std::fs::write(
-        &tree,
+    let body = diffusion_task_with_tree(
         "root:\n  reactive_sequence:\n    - condition: \"depth() < 0.5 && force() < 1000.0\"\n    - timeout:\n        seconds: 100\n        child:\n          action: {primitive: policy_insert, params: {depth_m: 0.4}}\n",
-    )
-    .expect("write tree");
-    let body = diffusion_task("").replace(
-        &trees().join("diffusion-insertion.yaml").display().to_string(),
-        &tree.display().to_string(),
     );
     let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
     let mut exec = task.build_executor(&reg, false).expect("builds");
@@ -277,12 +274,7 @@ fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
     use tacdiff_core::driver::DriverFactory;
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);
-    let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
-    let tree = dir.join("policy-only.yaml");
-    std::fs::write(&tree, "root:\n  action: {primitive: policy_insert}\n").expect("write tree");
-    let body = diffusion_task("")
-        .replace(&trees().join("diffusion-insertion.yaml").display().to_string(), &tree.display().to_string())
-        .replace("time_limit_s: 3", "time_limit_s: 0.3");
+    let body = diffusion_task_with_tree(POLICY_ONLY).replace("time_limit_s: 3", "time_limit_s: 0.3");
     let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
     let ctx = tacdiff_core::driver::DriverContext { object_file: None, hole: task.hole, seed: 0 };
     let inner =
