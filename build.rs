@@ -1,5 +1,6 @@
-//! Lets the `tacdiff` binary, its tests and benchmarks find the project-local MuJoCo library (set
-//! up by `.ci/setup`; `.cargo/config.toml` names its folder) without LD_LIBRARY_PATH.
+//! Lets the `tacdiff` binary, its tests and benchmarks find the project-local MuJoCo library and
+//! libtorch (set up by `.ci/setup`; `.cargo/config.toml` names their folders) without
+//! LD_LIBRARY_PATH.
 
 use std::path::PathBuf;
 
@@ -13,4 +14,11 @@ fn main() {
     };
     let lib = lib.canonicalize().unwrap_or(lib);
     println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib.display());
+    // libtorch for the torch backend and `tacdiff train` (.cargo/config.toml sets LIBTORCH).
+    println!("cargo:rerun-if-env-changed=LIBTORCH");
+    if let Some(dir) = std::env::var_os("LIBTORCH") {
+        let lib = PathBuf::from(dir).join("lib");
+        let lib = lib.canonicalize().unwrap_or(lib);
+        println!("cargo:rustc-link-arg=-Wl,-rpath,{}", lib.display());
+    }
 }

@@ -111,6 +111,60 @@ pub enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Train the diffusion policy's noise estimator (DDPM, libtorch on the CPU) on a recorded
+    /// dataset. Writes MODEL_DIR/model.safetensors with model.json (the config), model.onnx (the
+    /// whole sampler, noise as an input), model-step.onnx (one estimator call), loss.csv,
+    /// loss.png and train.json. Defaults are the released script's (1500 epochs, batch 4096,
+    /// lr 1e-3 with cosine decay, 80/20 split, validation every 5 epochs, seed 42); `--budget`
+    /// shrinks the planned epochs after each epoch so that the run fits, decay included.
+    /// Examples:
+    ///   tacdiff train --data out/cuboid-demos --neurons 512 --out models/df3
+    ///   tacdiff train --data out/cuboid-demos --neurons 128 --out models/df1 --budget 600 --max-samples 400000
+    Train {
+        /// The LeRobot dataset (from `tacdiff collect`).
+        #[arg(long, value_name = "DIR")]
+        data: PathBuf,
+        /// Width N of fc1..fc3: 128, 256, 512, 1024 are DF1..DF4 (any width >= 1 works).
+        #[arg(long, default_value_t = 512)]
+        neurons: usize,
+        /// Output folder (created).
+        #[arg(long, value_name = "MODEL_DIR")]
+        out: PathBuf,
+        /// Planned epochs (the cosine decay spans them).
+        #[arg(long, default_value_t = 1500)]
+        epochs: usize,
+        /// Minibatch size.
+        #[arg(long, default_value_t = 4096)]
+        batch: usize,
+        /// Initial learning rate (Adam).
+        #[arg(long, default_value_t = 1e-3)]
+        lr: f64,
+        /// Seed of the split, initialisation, batches and noise.
+        #[arg(long, default_value_t = 42)]
+        seed: u64,
+        /// Wall-clock budget in seconds: the planned epochs shrink to fit (re-planned every epoch).
+        #[arg(long, value_name = "SECONDS")]
+        budget: Option<f64>,
+        /// Use at most this many samples (every k-th), for a short budget.
+        #[arg(long)]
+        max_samples: Option<usize>,
+        /// Primitives whose ticks are not trained on (comma-separated): the policy replaces the
+        /// insertion, so approach and contact are left out.
+        #[arg(long, value_delimiter = ',', default_value = "approach,contact")]
+        skip_primitives: Vec<String>,
+        /// Train on failed episodes too (default: successful ones only).
+        #[arg(long)]
+        include_failed: bool,
+        /// Normalise inputs and actions (off in the released code; statistics saved with the model).
+        #[arg(long)]
+        normalise: bool,
+        /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
+        #[arg(long)]
+        beta2: Option<f64>,
+        /// libtorch threads (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Inspect a recorded dataset: summary, or a plot of one episode.
     Dataset {
         /// What to do.
@@ -239,6 +293,26 @@ pub enum BenchCommand {
 /// `tacdiff model` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum ModelCommand {
+    /// Draw the denoising trace of one action: a_tau of every sampler call (T steps, then the
+    /// extra ones at t = 1) for the six wrench components, from the same seeded noise.
+    /// Example: tacdiff model plot-denoise models/df1/model.safetensors --obs 0,0,-5,... -o denoise.png
+    PlotDenoise {
+        /// The model file (.safetensors, or a released .onnx graph).
+        model: PathBuf,
+        /// 36 comma-separated values: the current observation, then the one 6 ticks back
+        /// (default: a resting contact, F_ext z = -8 N, as in the insertion phase).
+        #[arg(long, allow_hyphen_values = true)]
+        obs: Option<String>,
+        /// Number of sampled actions drawn (each its own line).
+        #[arg(long, default_value_t = 5)]
+        samples: usize,
+        /// Seed of the sampling noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output PNG.
+        #[arg(short, long, default_value = "denoise.png")]
+        out: PathBuf,
+    },
     /// Run K actions for one observation and print {"mean": [6], "std": [6], "backend": ...}.
     /// MODEL is a project model (.safetensors with its config beside it) or a released .onnx graph.
     Eval {
@@ -253,7 +327,7 @@ pub enum ModelCommand {
         /// Seed of the sampling noise.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Backend (this build: native).
+        /// Backend: native, onnx or torch.
         #[arg(long, default_value = "native")]
         backend: String,
         /// Print JSON (the only format).

@@ -13,6 +13,7 @@ pub fn registry() -> (Registry, Vec<PluginError>) {
     r.add_policy(Arc::new(tacdiff_policy_native::NativeFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_onnx::OnnxFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_expert::ExpertPolicyFactory), PluginSource::BuiltIn);
+    r.add_policy(Arc::new(tacdiff_policy_torch::TorchFactory), PluginSource::BuiltIn);
     for f in tacdiff_skills::factories() {
         r.add_primitive(f, PluginSource::BuiltIn);
     }

@@ -219,3 +219,105 @@ fn model_eval_runs_a_released_graph_natively() {
     assert!(mean.iter().chain(std).all(|x| x.as_f64().is_some_and(f64::is_finite)));
     assert!(std.iter().any(|s| s.as_f64().unwrap_or(0.0) > 0.0), "sampling noise must spread the actions");
 }
+
+/// A dataset the project records itself, trained on briefly: the outputs are all written, the
+/// validation loss falls, and the three backends give the same actions for the same seed.
+#[test]
+fn train_writes_a_model_that_every_backend_samples_alike() {
+    let dir = std::env::temp_dir().join(format!("tacdiff-train-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (data, model) = (dir.join("demos"), dir.join("model"));
+    let (data_s, model_s) = (data.display().to_string(), model.display().to_string());
+    let out =
+        tacdiff(&["collect", "trees/tasks/point-mass-expert.yaml", "--episodes", "3", "--out", &data_s]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = tacdiff(&[
+        "train",
+        "--data",
+        &data_s,
+        "--neurons",
+        "32",
+        "--epochs",
+        "10",
+        "--batch",
+        "128",
+        "--out",
+        &model_s,
+        "--threads",
+        "1",
+        "--seed",
+        "1",
+        "--skip-primitives",
+        "approach",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for f in [
+        "model.safetensors",
+        "model.json",
+        "model.onnx",
+        "model-step.onnx",
+        "loss.csv",
+        "loss.png",
+        "train.json",
+    ] {
+        assert!(model.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(model.join("loss.csv")).expect("loss.csv");
+    assert_eq!(csv.lines().count(), 11, "{csv}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(model.join("train.json")).expect("train.json")).expect("json");
+    let (first, last) = (summary["first_val_loss"].as_f64(), summary["last_val_loss"].as_f64());
+    assert!(matches!((first, last), (Some(f), Some(l)) if l < f), "validation loss {first:?} -> {last:?}");
+    assert_eq!(summary["parameters"].as_u64(), Some(2 * 32 * 32 + 541 * 32 + 53040));
+
+    let weights = model.join("model.safetensors").display().to_string();
+    let obs = vec!["-8.0"; 36].join(",");
+    let mut means = Vec::new();
+    for backend in ["native", "torch", "onnx"] {
+        let out = tacdiff(&[
+            "model",
+            "eval",
+            &weights,
+            "--obs",
+            &obs,
+            "--samples",
+            "20",
+            "--seed",
+            "3",
+            "--backend",
+            backend,
+            "--json",
+        ]);
+        if backend == "onnx" && text(&out.stderr).contains("ONNX Runtime is unavailable") {
+            eprintln!("skipped the onnx backend: {}", text(&out.stderr));
+            continue;
+        }
+        assert!(out.status.success(), "{backend}: {}", text(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        let mean: Vec<f64> = v["mean"].as_array().expect("mean").iter().filter_map(|x| x.as_f64()).collect();
+        assert_eq!(mean.len(), 6);
+        means.push((backend, mean));
+    }
+    for (b, m) in &means[1..] {
+        for (x, y) in m.iter().zip(&means[0].1) {
+            assert!((x - y).abs() <= 1e-4 * y.abs().max(1e-2), "{b} {m:?} vs native {:?}", means[0].1);
+        }
+    }
+    let png = dir.join("denoise.png");
+    let out =
+        tacdiff(&["model", "plot-denoise", &weights, "--samples", "3", "-o", &png.display().to_string()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(std::fs::metadata(&png).map(|m| m.len()).unwrap_or(0) > 10_000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn train_refuses_a_missing_dataset_and_a_bad_width() {
+    let out = tacdiff(&["train", "--data", "no-such-dataset", "--out", "unused-model-dir"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("no-such-dataset"), "{}", text(&out.stderr));
+    let out = tacdiff(&["train", "--data", "no-such-dataset", "--neurons", "0", "--out", "unused-model-dir"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--neurons 0"), "{}", text(&out.stderr));
+    assert!(!Path::new("unused-model-dir").exists());
+}

@@ -2,12 +2,14 @@
 
 mod collect;
 mod dataset;
+mod denoise;
 mod model;
 mod optimize;
 mod plugins;
 mod reference;
 mod run;
 mod sim;
+mod train;
 mod tree;
 mod validate;
 
@@ -67,6 +69,37 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Collect { task, episodes, out, jobs, set } => {
             collect::run(collect::CollectArgs { task, episodes, out, jobs, set })
         }
+        Command::Train {
+            data,
+            neurons,
+            out,
+            epochs,
+            batch,
+            lr,
+            seed,
+            budget,
+            max_samples,
+            skip_primitives,
+            include_failed,
+            normalise,
+            beta2,
+            threads,
+        } => train::run(train::TrainArgs {
+            data,
+            neurons,
+            out,
+            epochs,
+            batch,
+            lr,
+            seed,
+            budget,
+            max_samples,
+            skip_primitives,
+            include_failed,
+            normalise,
+            threads,
+            beta2,
+        }),
         Command::Dataset { action } => match action {
             crate::cli::DatasetCommand::Plot { dir, episode, out } => {
                 dataset::plot(&dir, episode, out.as_deref())
@@ -81,6 +114,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Model { action } => match action {
             crate::cli::ModelCommand::Eval { model: m, obs, samples, seed, backend, json: _ } => {
                 model::eval(&m, &obs, samples, seed, &backend)
+            }
+            crate::cli::ModelCommand::PlotDenoise { model: m, obs, samples, seed, out } => {
+                denoise::plot_denoise(&m, obs.as_deref(), samples, seed, &out)
             }
         },
         Command::Plugins { json, load } => plugins::run(json, &load),

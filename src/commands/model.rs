@@ -75,8 +75,27 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
             }
         }
     }
+    // libtorch on the same weights and noise: 58 module calls per action, one thread.
+    let mut torch_rows = Vec::new();
+    for (name, m) in &models {
+        match torch_rates(m, seconds) {
+            Ok((median, p10, p90, actions)) => {
+                torch_rows.push((name.clone(), m.config.hidden, median, p10, p90, actions))
+            }
+            Err(e) => {
+                eprintln!("note: torch rows skipped: {e}");
+                break;
+            }
+        }
+    }
     if json {
         let mut v: Vec<_> = rows.iter().map(|r| row_json(r, calls)).collect();
+        for (name, n, median, p10, p90, actions) in &torch_rows {
+            v.push(serde_json::json!({
+                "model": name, "neurons": n, "backend": "torch", "variant": "libtorch 1T", "network_calls": calls,
+                "actions_per_s_median": median, "actions_per_s_p10": p10, "actions_per_s_p90": p90, "actions": actions,
+            }));
+        }
         for (name, n, median, p10, p90, actions) in &onnx_rows {
             v.push(serde_json::json!({
                 "model": name, "neurons": n, "backend": "onnx", "variant": "ort 1T", "network_calls": calls,
@@ -91,11 +110,23 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
                 "{name:<14} {n:>5} onnx/ORT 1T (project export, one session call) median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)"
             );
         }
+        for (name, n, median, p10, p90, actions) in &torch_rows {
+            println!(
+                "{name:<14} {n:>5} torch/libtorch 1T (58 module calls per action) median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)"
+            );
+        }
         println!(
-            "backends: native (pure Rust), onnx (ONNX Runtime 1.31, the project's export). torch is not built yet."
+            "backends: native (pure Rust), onnx (ONNX Runtime 1.31, the project's export), torch (libtorch 2.15)."
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Actions per second of the torch backend on `m`: median, p10, p90.
+fn torch_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String> {
+    let mut p = tacdiff_policy_torch::TorchPolicy::from_model(m, 0, 1).map_err(|e| e.to_string())?;
+    let obs = bench::sample_observation(1);
+    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string()))
 }
 
 /// Actions per second of ONNX Runtime on the project's sampler export of `m`: median, p10, p90.
@@ -103,12 +134,21 @@ fn onnx_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String>
     let mut p = tacdiff_policy_onnx::OnnxPolicy::from_model(m, &tacdiff_policy_onnx::OnnxOptions::default())
         .map_err(|e| e.to_string())?;
     let obs = bench::sample_observation(1);
-    let _ = p.act_slice(&obs).map_err(|e| e.to_string())?;
+    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string()))
+}
+
+/// Times `act` one call at a time for `seconds` (after one warm-up call, at least 5 calls):
+/// median, p10 and p90 of the per-call rate, and the call count.
+fn rates(
+    seconds: f64,
+    mut act: impl FnMut() -> Result<(), String>,
+) -> Result<(f64, f64, f64, usize), String> {
+    act()?;
     let mut rates = Vec::new();
     let start = std::time::Instant::now();
     while start.elapsed().as_secs_f64() < seconds || rates.len() < 5 {
         let t0 = std::time::Instant::now();
-        std::hint::black_box(p.act_slice(&obs).map_err(|e| e.to_string())?);
+        std::hint::black_box(act()?);
         rates.push(1.0 / t0.elapsed().as_secs_f64());
     }
     rates.sort_by(|a, b| a.total_cmp(b));
@@ -121,8 +161,8 @@ type Sampler = dyn FnMut(&[f32]) -> Result<[f32; 6], String>;
 
 /// `tacdiff model eval`.
 pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -> Result<ExitCode, String> {
-    if backend != "native" && backend != "onnx" {
-        return Err(format!("backend `{backend}` is not available in this build (available: native, onnx)"));
+    if !["native", "onnx", "torch"].contains(&backend) {
+        return Err(format!("backend `{backend}` is unknown (available: native, onnx, torch)"));
     }
     let x: Vec<f32> = obs
         .split(',')
@@ -145,6 +185,15 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
         }
         .map_err(|e| e.to_string())?;
         Box::new(move |x: &[f32]| p.act_slice(x).map_err(|e| e.to_string()))
+    } else if backend == "torch" {
+        let mut p = tacdiff_policy_torch::TorchPolicy::from_model(&load_model(model)?, seed, 1)
+            .map_err(|e| e.to_string())?;
+        Box::new(move |x: &[f32]| {
+            let a = p.act_slice(x).map_err(|e| e.to_string())?;
+            let mut out = [0f32; 6];
+            out.copy_from_slice(&a[..6]);
+            Ok(out)
+        })
     } else {
         let m = load_model(model)?;
         let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })

@@ -1,0 +1,268 @@
+//! `tacdiff train`: the noise estimator trained (libtorch) on a recorded demonstration set,
+//! written with its config, loss history and ONNX exports.
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+use tacdiff_diffusion_model::{ModelConfig, Schedule};
+use tacdiff_policy_torch::{EpochRecord, TrainConfig, TrainingSet};
+use tacdiff_recorder::{read_episode, read_summary};
+
+/// Arguments of `tacdiff train`.
+pub struct TrainArgs {
+    /// The LeRobot dataset.
+    pub data: PathBuf,
+    /// Width N.
+    pub neurons: usize,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Planned epochs.
+    pub epochs: usize,
+    /// Batch.
+    pub batch: usize,
+    /// Learning rate.
+    pub lr: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Budget [s].
+    pub budget: Option<f64>,
+    /// At most this many samples (evenly thinned).
+    pub max_samples: Option<usize>,
+    /// Primitives whose ticks are left out.
+    pub skip_primitives: Vec<String>,
+    /// Also train on failed episodes.
+    pub include_failed: bool,
+    /// Normalise inputs and actions.
+    pub normalise: bool,
+    /// libtorch threads.
+    pub threads: usize,
+    /// beta2 of the schedule.
+    pub beta2: Option<f64>,
+}
+
+/// Ticks between the current and the previous observation (the released buffer's -1 and -7).
+const LAG: usize = 6;
+
+/// Reads the episodes into training samples.
+fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
+    let summary = read_summary(&args.data).map_err(|e| e.to_string())?;
+    if summary.episodes.is_empty() {
+        return Err(format!("{}: the dataset has no episodes", args.data.display()));
+    }
+    let eps: Vec<u64> = summary
+        .episodes
+        .iter()
+        .filter(|e| args.include_failed || e.success.unwrap_or(false))
+        .map(|e| e.episode_index)
+        .collect();
+    if eps.is_empty() {
+        return Err(format!(
+            "{}: none of its {} episodes succeeded (--include-failed trains on them anyway)",
+            args.data.display(),
+            summary.episodes.len()
+        ));
+    }
+    let bar = bar(eps.len() as u64, "reading episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}");
+    let mut set = TrainingSet::default();
+    let mut frames = 0usize;
+    for e in &eps {
+        let f = read_episode(&args.data, *e).map_err(|e| e.to_string())?;
+        frames += f.state.len();
+        let keep: Vec<bool> =
+            f.primitive.iter().map(|p| !args.skip_primitives.iter().any(|s| s == p)).collect();
+        set.push_episode(&f.state, &f.action, &keep, LAG);
+        bar.inc(1);
+        bar.set_message(format!("{} samples", set.len()));
+    }
+    bar.finish_and_clear();
+    Ok((set, eps.len(), frames))
+}
+
+fn bar(len: u64, template: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    if std::env::var_os("CI").is_some() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar
+}
+
+/// `tacdiff train`.
+pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
+    let mut model = ModelConfig::with_hidden(args.neurons);
+    model.normalise = args.normalise;
+    if let Some(b2) = args.beta2 {
+        model.beta2 = b2;
+    }
+    model.validate().map_err(|e| format!("--neurons {}: {e}", args.neurons))?;
+    let cfg = TrainConfig {
+        model,
+        epochs: args.epochs,
+        batch: args.batch,
+        lr: args.lr,
+        seed: args.seed,
+        budget_s: args.budget,
+        threads: args.threads,
+        ..TrainConfig::default()
+    };
+    let t0 = Instant::now();
+    let (mut set, episodes, frames) = load(&args)?;
+    let all = set.len();
+    if let Some(max) = args.max_samples
+        && max > 0
+        && all > max
+    {
+        set.thin(all.div_ceil(max));
+    }
+    eprintln!(
+        "{} episodes, {frames} frames -> {all} samples (ticks outside {:?}, previous = {LAG} ticks back){}; read in {:.1} s",
+        episodes,
+        args.skip_primitives,
+        if set.len() < all { format!(", thinned to {}", set.len()) } else { String::new() },
+        t0.elapsed().as_secs_f64()
+    );
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let pb = bar(1, "{spinner} epoch {msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})");
+    let csv_path = args.out.join("loss.csv");
+    let mut csv = String::from("epoch,steps,lr,train_loss,val_loss,wall_s\n");
+    let outcome = tacdiff_policy_torch::train(
+        &cfg,
+        &set,
+        |p| {
+            pb.set_length((p.epochs * p.steps_per_epoch) as u64);
+            pb.set_position(p.step as u64);
+            let val = p.val_loss.map_or(String::from("-"), |v| format!("{v:.4}"));
+            pb.set_message(format!("{}/{} loss {:.4} val {val}", p.epoch, p.epochs, p.loss));
+        },
+        |r: &EpochRecord| {
+            let val = r.val_loss.map_or(String::new(), |v| format!("{v:.6}"));
+            csv.push_str(&format!(
+                "{},{},{:.6e},{:.6},{val},{:.2}\n",
+                r.epoch, r.steps, r.lr, r.train_loss, r.wall_s
+            ));
+            if r.val_loss.is_some() {
+                let line = format!(
+                    "epoch {:>5}  steps {:>7}  lr {:.2e}  train {:.5}  val {val}  ({:.0} s)",
+                    r.epoch, r.steps, r.lr, r.train_loss, r.wall_s
+                );
+                // A hidden bar (not a terminal, or CI) swallows println: logs still get the line.
+                if pb.is_hidden() { eprintln!("{line}") } else { pb.println(line) }
+            }
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    std::fs::write(&csv_path, &csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+
+    let weights = args.out.join("model.safetensors");
+    outcome.model.save(&weights).map_err(|e| e.to_string())?;
+    let step = args.out.join("model-step.onnx");
+    let sampler = args.out.join("model.onnx");
+    tacdiff_diffusion_model::export::export_step(&outcome.model, &step).map_err(|e| e.to_string())?;
+    tacdiff_diffusion_model::export::export_sampler(&outcome.model, &Schedule::new(&cfg.model), &sampler)
+        .map_err(|e| e.to_string())?;
+    let png = args.out.join("loss.png");
+    plot_losses(&outcome.history, args.neurons, &png)?;
+    let last = outcome.history.last();
+    let first_val = outcome.history.iter().find_map(|r| r.val_loss);
+    let last_val = outcome.history.iter().rev().find_map(|r| r.val_loss);
+    let summary = serde_json::json!({
+        "data": args.data.display().to_string(), "episodes": episodes, "frames": frames,
+        "samples": all, "samples_used": set.len(), "train_samples": outcome.split.0, "val_samples": outcome.split.1,
+        "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
+        "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
+        "batch": args.batch, "lr": args.lr, "seed": args.seed, "budget_s": args.budget,
+        "normalise": args.normalise, "beta2": cfg.model.beta2,
+        "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
+        "wall_s": t0.elapsed().as_secs_f64(),
+    });
+    let summary_path = args.out.join("train.json");
+    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?)
+        .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+    println!(
+        "trained DF(N={}) on {} samples ({} train / {} val): {} epochs, {} steps, validation loss {} -> {}, {:.1} s",
+        args.neurons,
+        set.len(),
+        outcome.split.0,
+        outcome.split.1,
+        outcome.history.len(),
+        last.map_or(0, |r| r.steps),
+        first_val.map_or("-".into(), |v| format!("{v:.5}")),
+        last_val.map_or("-".into(), |v| format!("{v:.5}")),
+        t0.elapsed().as_secs_f64()
+    );
+    for p in [
+        &weights,
+        &tacdiff_diffusion_model::config_path(&weights),
+        &sampler,
+        &step,
+        &csv_path,
+        &png,
+        &summary_path,
+    ] {
+        println!("  {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Training and validation loss against epoch, log scale.
+fn plot_losses(history: &[EpochRecord], neurons: usize, png: &Path) -> Result<(), String> {
+    tacdiff_recorder::register_font()?;
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", png.display());
+    let root = BitMapBackend::new(png, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let losses: Vec<f64> = history
+        .iter()
+        .flat_map(|r| [Some(r.train_loss), r.val_loss])
+        .flatten()
+        .filter(|v| *v > 0.0)
+        .collect();
+    let lo = losses.iter().copied().fold(f64::INFINITY, f64::min).max(1e-12);
+    let hi = losses.iter().copied().fold(0.0f64, f64::max).max(lo * 1.01);
+    let epochs = history.len().max(2);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("DDPM noise-estimation loss, N = {neurons}"), ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(1f64..epochs as f64, (lo * 0.9..hi * 1.1).log_scale())
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("MSE of the predicted noise")
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(&e))?;
+    let blue = RGBColor(31, 119, 180);
+    let orange = RGBColor(255, 127, 14);
+    chart
+        .draw_series(LineSeries::new(
+            history.iter().map(|r| (r.epoch as f64, r.train_loss)),
+            blue.stroke_width(2),
+        ))
+        .map_err(|e| err(&e))?
+        .label("training (mean over the epoch)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], blue.stroke_width(2)));
+    let val: Vec<(f64, f64)> =
+        history.iter().filter_map(|r| r.val_loss.map(|v| (r.epoch as f64, v))).collect();
+    chart
+        .draw_series(LineSeries::new(val.iter().copied(), orange.stroke_width(2)))
+        .map_err(|e| err(&e))?
+        .label("validation (fixed t and noise)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], orange.stroke_width(2)));
+    chart.draw_series(val.iter().map(|p| Circle::new(*p, 4, orange.filled()))).map_err(|e| err(&e))?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
