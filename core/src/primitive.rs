@@ -48,6 +48,12 @@ pub trait Primitive: Send {
     /// The leaf was abandoned by its parent while running. The executor holds a safe command
     /// afterwards unless another primitive takes over in the same cycle.
     fn halt(&mut self) {}
+    /// The sub-phase the primitive is in after its latest tick (`"wiggle"`, `"push"`), for
+    /// recordings and plots; `""` when it has none. A `&'static str` so that reading it every
+    /// tick allocates nothing.
+    fn phase(&self) -> &'static str {
+        ""
+    }
 }
 
 /// Builds primitives of one kind from their parameters.

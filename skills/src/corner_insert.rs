@@ -5,10 +5,17 @@
 //! into the hole, and a lateral push slides it into the hole's corner, which registers x and y.
 //! The peg is then stood up about that corner, still pushed into the corner, with a low
 //! rotational stiffness about the hole axis: the two walls at the corner turn the peg's yaw into
-//! the hole's. Finally it is pushed straight in, compliant laterally and in yaw.
+//! the hole's. Finally it is pushed in, compliant laterally and in yaw, and the force-based
+//! state detector ([`crate::state`]) switches between two sub-phases: `wiggle` while the peg rests
+//! stuck on the lip (an oscillating torque about the hole axis turns a peg whose yaw is still off
+//! until it drops in) and `push` while it slides in or is free (straight push, no search).
+//!
+//! The sub-phases it reports through [`Primitive::phase`] (recorded in the `phase` column): `tilt`
+//! (lift, shift and tilt), `drop`, `slide`, `stand`, then `wiggle` / `push`.
 
 use crate::factory::SkillFactory;
 use crate::motion::{in_hole, still};
+use crate::state::{DetectorConfig, InsertState, StateDetector};
 use std::f64::consts::TAU;
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::{Unit, UnitQuaternion, Vector3};
@@ -25,7 +32,7 @@ const PARAMS: &[ParamSpec] = &[
         &[0.0175, 0.0125],
         0.0,
         0.1,
-        "the leading corner of the bottom face (x, y) in the TCP frame (half the profile size)",
+        "the leading corner of the bottom face (x, y) in the TCP frame (half the profile size); only its direction counts: the peg tilts down along it",
     ),
     ParamSpec::scalar(
         "offset_m",
@@ -34,6 +41,14 @@ const PARAMS: &[ParamSpec] = &[
         0.0,
         0.02,
         "shift of the peg towards the hole centre (along -x and -y) before the corner drops",
+    ),
+    ParamSpec::vector(
+        "shift_m",
+        "m",
+        &[0.0, 0.0],
+        0.0,
+        0.02,
+        "further shift along -x and -y, per axis, on top of offset_m (a thin profile such as the key's needs different ones)",
     ),
     ParamSpec::scalar("tilt_rad", "rad", 0.16, 0.0, 0.5, "tilt about the axis across the face diagonal"),
     ParamSpec::scalar("lift_m", "m", 0.003, 0.0, 0.05, "lift above the entry while tilting and shifting"),
@@ -61,16 +76,32 @@ const PARAMS: &[ParamSpec] = &[
         0.05,
         0.0,
         10.0,
-        "after the stand-up: amplitude of an oscillating feed-forward torque about the hole axis (yaw search)",
+        "wiggle (after the stand-up, stuck on the lip): amplitude of an oscillating feed-forward torque about the hole axis (yaw search)",
     ),
-    ParamSpec::scalar("yaw_frequency_hz", "Hz", 1.0, 0.0, 20.0, "frequency of the yaw search torque"),
+    ParamSpec::scalar("yaw_frequency_hz", "Hz", 1.0, 0.0, 20.0, "wiggle: frequency of the yaw search torque"),
     ParamSpec::scalar(
         "engaged_depth_m",
         "m",
         0.002,
         0.0,
         0.1,
-        "deeper than this the peg is in the hole: no yaw search torque (a round peg would spin)",
+        "state detection: deeper than this the peg is in the hole (push, no yaw search: a round peg would spin)",
+    ),
+    ParamSpec::scalar(
+        "engage_speed_m_s",
+        "m/s",
+        0.004,
+        0.0,
+        1.0,
+        "state detection: moving into the hole faster than this counts as sliding in (push)",
+    ),
+    ParamSpec::scalar(
+        "contact_force_n",
+        "N",
+        3.0,
+        0.0,
+        100.0,
+        "state detection: axial contact force above which a peg that is not sliding in is stuck (wiggle)",
     ),
     ParamSpec::scalar("stand_time_s", "s", 1.5, 0.01, 10.0, "duration of the stand-up about the corner"),
     ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis from the stand-up on"),
@@ -146,6 +177,7 @@ pub struct CornerInsert {
     depth: f64,
     corner: [f64; 2],
     offset: f64,
+    shift: [f64; 2],
     tilt: f64,
     lift: f64,
     t_tilt: f64,
@@ -169,6 +201,10 @@ pub struct CornerInsert {
     started_s: f64,
     tilted: UnitQuaternion<f64>,
     upright: UnitQuaternion<f64>,
+    detector: StateDetector,
+    /// Time spent wiggling [s]: the search torque's clock, so that it resumes where it stopped.
+    wiggle_s: f64,
+    phase: &'static str,
 }
 
 pub(crate) fn factory() -> SkillFactory {
@@ -181,6 +217,7 @@ pub(crate) fn factory() -> SkillFactory {
                 depth: p.scalar("depth_m"),
                 corner: p.vector::<2>("corner_m"),
                 offset: p.scalar("offset_m"),
+                shift: p.vector::<2>("shift_m"),
                 tilt: p.scalar("tilt_rad"),
                 lift: p.scalar("lift_m"),
                 t_tilt: p.scalar("tilt_time_s"),
@@ -204,6 +241,14 @@ pub(crate) fn factory() -> SkillFactory {
                 started_s: 0.0,
                 tilted: UnitQuaternion::identity(),
                 upright: UnitQuaternion::identity(),
+                detector: StateDetector::new(DetectorConfig {
+                    engage_depth_m: p.scalar("engaged_depth_m"),
+                    engage_speed_m_s: p.scalar("engage_speed_m_s"),
+                    contact_force_n: p.scalar("contact_force_n"),
+                    ..DetectorConfig::default()
+                }),
+                wiggle_s: 0.0,
+                phase: "tilt",
             }))
         },
     )
@@ -229,14 +274,27 @@ impl Primitive for CornerInsert {
         // The corner (a, b) goes down (+z) under a rotation about (b, -a, 0).
         let axis = Unit::new_normalize(Vector3::new(self.corner[1], -self.corner[0], 0.0));
         self.tilted = self.upright * UnitQuaternion::from_axis_angle(&axis, self.tilt);
+        self.detector.reset();
+        self.wiggle_s = 0.0;
+        self.phase = "tilt";
         Ok(())
+    }
+
+    fn phase(&self) -> &'static str {
+        self.phase
     }
 
     fn tick(&mut self, ctx: &TickContext<'_>, cmd: &mut Command) -> Result<Status, PluginError> {
         let t = ctx.time_s - self.started_s;
         let xy = ctx.hole.inverse() * ctx.state.pose;
         let (x, y) = (xy.translation.x, xy.translation.y);
+        // The detector runs from the start so that its low-pass is settled when it is consulted.
+        let axis = ctx.hole.rotation * Vector3::z();
+        let v = ctx.state.twist.fixed_rows::<3>(0);
+        let speed = axis.dot(&Vector3::new(v[0], v[1], v[2]));
+        let state = self.detector.update(-ctx.observation.0[2], speed, ctx.depth_m, ctx.dt_s);
         if ctx.depth_m >= self.depth {
+            self.phase = "push";
             let p = in_hole(ctx.hole, Vector3::new(x, y, self.depth));
             still(
                 cmd,
@@ -249,7 +307,11 @@ impl Primitive for CornerInsert {
             return Ok(Status::Success);
         }
         if t < self.t_tilt {
-            let p = in_hole(ctx.hole, Vector3::new(-self.offset, -self.offset, -self.lift));
+            self.phase = "tilt";
+            let p = in_hole(
+                ctx.hole,
+                Vector3::new(-self.offset - self.shift[0], -self.offset - self.shift[1], -self.lift),
+            );
             still(cmd, Pose::from_parts(p.translation, self.tilted), Wrench::zeros());
             self.set_gains(cmd, &self.k_tilt);
             return Ok(Status::Running);
@@ -257,20 +319,26 @@ impl Primitive for CornerInsert {
         let t = t - self.t_tilt;
         let p = in_hole(ctx.hole, Vector3::new(x, y, self.depth));
         let t_up = self.t_drop + self.t_slide;
-        let (rot, fc, push) = if t < self.t_drop {
-            (self.tilted, 0.0, self.slide_push)
+        let (phase, rot, fc, push) = if t < self.t_drop {
+            ("drop", self.tilted, 0.0, self.slide_push)
         } else if t < t_up {
-            (self.tilted, self.fc, self.slide_push)
+            ("slide", self.tilted, self.fc, self.slide_push)
         } else if t < t_up + self.t_stand {
-            (self.tilted.slerp(&self.upright, (t - t_up) / self.t_stand), self.fc, self.push)
+            ("stand", self.tilted.slerp(&self.upright, (t - t_up) / self.t_stand), self.fc, self.push)
+        } else if state == InsertState::Stuck {
+            // Resting on the lip, not going in: search in yaw.
+            ("wiggle", self.upright, self.fc_in, self.push)
         } else {
-            (self.upright, self.fc_in, self.push)
+            // Sliding in (or momentarily free of the lip): push straight in.
+            ("push", self.upright, self.fc_in, self.push)
         };
+        self.phase = phase;
         // Push towards +x, +y up to `travel`, back beyond it (smoothly over 0.5 mm).
         let fx = fc * ((self.travel - x) / 5e-4).clamp(-1.0, 1.0);
         let fy = fc * ((self.travel - y) / 5e-4).clamp(-1.0, 1.0);
-        let tz = if t >= t_up + self.t_stand && ctx.depth_m < self.engaged {
-            self.yaw_tau * (TAU * self.yaw_f * (t - t_up - self.t_stand)).sin()
+        let tz = if phase == "wiggle" {
+            self.wiggle_s += ctx.dt_s;
+            self.yaw_tau * (TAU * self.yaw_f * self.wiggle_s).sin()
         } else {
             0.0
         };
@@ -283,5 +351,77 @@ impl Primitive for CornerInsert {
         }
         self.set_gains(cmd, &k);
         Ok(Status::Running)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tacdiff_core::observation::Observation;
+    use tacdiff_core::primitive::PrimitiveFactory;
+    use tacdiff_core::robot::RobotState;
+
+    /// Ticks `prim` for `seconds` at 1 kHz from `t0` with the peg at `depth` [m] and the hole
+    /// pushing back with `pushback` [N]; returns the phases seen (in order) and the largest
+    /// commanded yaw torque.
+    fn run(
+        prim: &mut dyn Primitive,
+        t0: f64,
+        seconds: f64,
+        depth: f64,
+        pushback: f64,
+    ) -> Result<(Vec<&'static str>, f64), PluginError> {
+        let hole = Pose::identity();
+        let state = RobotState {
+            pose: Pose::from_parts(Vector3::new(0.0, 0.0, depth).into(), UnitQuaternion::identity()),
+            ..RobotState::default()
+        };
+        let mut obs = Observation([0.0; 18]);
+        obs.0[2] = -pushback;
+        let mut cmd = Command::hold(Pose::identity());
+        let (mut seen, mut tz_max) = (Vec::new(), 0.0f64);
+        for k in 0..(seconds * 1000.0).round() as usize {
+            let ctx = TickContext {
+                time_s: t0 + k as f64 * 1e-3,
+                dt_s: 1e-3,
+                state: &state,
+                observation: &obs,
+                hole: &hole,
+                depth_m: depth,
+            };
+            if t0 == 0.0 && k == 0 {
+                prim.start(&ctx)?;
+            }
+            prim.tick(&ctx, &mut cmd)?;
+            if seen.last() != Some(&prim.phase()) {
+                seen.push(prim.phase());
+            }
+            if let tacdiff_core::command::FeedForward::Wrench(w) = cmd.feed_forward {
+                tz_max = tz_max.max(w[5].abs());
+            }
+        }
+        Ok((seen, tz_max))
+    }
+
+    #[test]
+    fn the_state_detector_switches_between_wiggle_and_push() -> Result<(), PluginError> {
+        let f = factory();
+        let mut p = f.create(&Params::defaults(f.params()))?;
+        // Default timing: tilt 0.6 s, drop 0.3 s, slide 1.5 s, stand 1.5 s, then insertion.
+        let (seen, tz) = run(p.as_mut(), 0.0, 3.9, 0.0, 10.0)?;
+        assert_eq!(seen, ["tilt", "drop", "slide", "stand"]);
+        assert_eq!(tz, 0.0);
+        // Resting on the lip, pushed back: wiggle, an oscillating yaw torque of the amplitude.
+        let (seen, tz) = run(p.as_mut(), 3.9, 1.0, 0.0, 10.0)?;
+        assert_eq!(seen, ["wiggle"]);
+        assert!((tz - 0.05).abs() < 1e-3, "{tz}");
+        // In the hole (past engaged_depth_m): push, no search torque.
+        let (seen, tz) = run(p.as_mut(), 4.9, 0.5, 0.003, 10.0)?;
+        assert_eq!(seen, ["push"]);
+        assert_eq!(tz, 0.0);
+        // Back on the lip: wiggle again.
+        let (seen, _) = run(p.as_mut(), 5.4, 0.5, 0.0, 10.0)?;
+        assert_eq!(seen, ["wiggle"]);
+        Ok(())
     }
 }

@@ -37,7 +37,7 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
     ] {
         write!(f, ",{n}")?;
     }
-    writeln!(f, ",depth_m,x_m,y_m,z_m,primitive")?;
+    writeln!(f, ",depth_m,x_m,y_m,z_m,primitive,phase")?;
     for r in &trace.rows {
         write!(f, "{:.4}", r.time_s)?;
         for v in r.observation.iter().chain(r.feed_forward.iter()).chain(r.policy_output.iter()) {
@@ -45,12 +45,13 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
         }
         writeln!(
             f,
-            ",{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            ",{:.6e},{:.6e},{:.6e},{:.6e},{},{}",
             r.depth_m,
             r.position_m[0],
             r.position_m[1],
             r.position_m[2],
-            trace.label(r)
+            trace.label(r),
+            trace.phase_label(r)
         )?;
     }
     Ok(path)

@@ -1,4 +1,5 @@
-//! [`plot_episode`]: one episode's 24 signals against time, primitive phases shaded.
+//! [`plot_episode`]: one episode's 24 signals against time, the phases (the `phase` column:
+//! primitives and their sub-phases) shaded.
 
 use crate::error::{RecorderError, Result};
 use crate::read::{EpisodeFrames, read_episode};
@@ -36,7 +37,7 @@ const PHASE: [RGBColor; 8] = [
     RGBColor(219, 219, 141),
 ];
 
-/// A contiguous run of one primitive.
+/// A contiguous run of one phase.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Phase {
     /// Its label.
@@ -49,12 +50,14 @@ pub struct Phase {
     pub slot: usize,
 }
 
-/// The runs of equal primitive labels, with a colour slot per distinct label.
+/// The runs of equal phase labels (the `phase` column, else the primitive's), with a colour slot
+/// per distinct label.
 pub fn phases(f: &EpisodeFrames) -> (Vec<Phase>, Vec<String>) {
     let mut labels: Vec<String> = Vec::new();
     let mut out: Vec<Phase> = Vec::new();
     let dt = if f.time_s.len() > 1 { f64::from(f.time_s[1] - f.time_s[0]) } else { 1e-3 };
-    for (t, p) in f.time_s.iter().zip(&f.primitive) {
+    let names = if f.phase.len() == f.time_s.len() { &f.phase } else { &f.primitive };
+    for (t, p) in f.time_s.iter().zip(names) {
         let t = f64::from(*t);
         match out.last_mut() {
             Some(last) if &last.label == p => last.end_s = t + dt,
@@ -83,21 +86,33 @@ fn value(f: &EpisodeFrames, i: usize, c: usize) -> f64 {
     if c < 18 { f64::from(f.state[i][c]) } else { f64::from(f.action[i][c - 18]) }
 }
 
-fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64) {
-    let mut lo = f64::INFINITY;
-    let mut hi = f64::NEG_INFINITY;
+/// Fractions of the samples left out of a panel's y range at each end.
+const TAIL: f64 = 0.001;
+
+/// A panel's y range: the signals' 0.1 to 99.9 percentiles, padded, so that a few impact spikes
+/// of hundreds of newtons do not flatten the rest of the episode; an end extends to the extreme
+/// value when that lies within half the percentile span (nothing worth hiding). Also says whether
+/// samples fall outside the range (they are clipped).
+fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64, bool) {
+    let mut v: Vec<f64> = Vec::with_capacity(3 * f.time_s.len());
     for i in 0..f.time_s.len() {
         for &c in cols {
-            let v = value(f, i, c);
-            if v.is_finite() {
-                lo = lo.min(v);
-                hi = hi.max(v);
+            let x = value(f, i, c);
+            if x.is_finite() {
+                v.push(x);
             }
         }
     }
-    if !lo.is_finite() || !hi.is_finite() {
-        return (-1.0, 1.0);
+    if v.is_empty() {
+        return (-1.0, 1.0, false);
     }
+    v.sort_unstable_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    let (min, max) = (v[0], v[v.len() - 1]);
+    let (q0, q1) = (at(TAIL), at(1.0 - TAIL));
+    let half = 0.5 * (q1 - q0);
+    let lo = if q0 - min <= half { min } else { q0 };
+    let hi = if max - q1 <= half { max } else { q1 };
     let span = hi - lo;
     let pad = if span > 1e-12 * lo.abs().max(1.0) {
         0.08 * span
@@ -106,7 +121,100 @@ fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64) {
     } else {
         1.0
     };
-    (lo - pad, hi + pad)
+    (lo - pad, hi + pad, lo > min || hi < max)
+}
+
+/// Cuts a polyline to the band `lo <= y <= hi`: the parts outside are dropped, a segment that
+/// leaves the band ends its piece at the edge. Non-finite points break the line.
+fn clip_to_band(pts: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let finish = |run: &mut Vec<(f64, f64)>, out: &mut Vec<Vec<(f64, f64)>>| {
+        if run.len() >= 2 {
+            out.push(std::mem::take(run));
+        } else {
+            run.clear();
+        }
+    };
+    for w in pts.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        if !(p.0.is_finite() && p.1.is_finite() && q.0.is_finite() && q.1.is_finite()) {
+            finish(&mut run, &mut out);
+            continue;
+        }
+        // Parameters s in [0, 1] of p + s (q - p) inside the band.
+        let (mut s0, mut s1) = (0.0f64, 1.0f64);
+        let dy = q.1 - p.1;
+        for (edge, inside_below) in [(lo, false), (hi, true)] {
+            if dy == 0.0 {
+                let out_of_band = if inside_below { p.1 > edge } else { p.1 < edge };
+                if out_of_band {
+                    s0 = 1.0;
+                    s1 = 0.0;
+                }
+                continue;
+            }
+            let s = (edge - p.1) / dy;
+            // Entering the band at s when moving towards its inside.
+            let entering = if inside_below { dy < 0.0 } else { dy > 0.0 };
+            if entering { s0 = s0.max(s) } else { s1 = s1.min(s) }
+        }
+        if s0 > s1 {
+            finish(&mut run, &mut out);
+            continue;
+        }
+        let at = |s: f64| (p.0 + s * (q.0 - p.0), p.1 + s * dy);
+        if s0 > 0.0 || run.is_empty() {
+            finish(&mut run, &mut out);
+            run.push(at(s0));
+        }
+        run.push(at(s1));
+        if s1 < 1.0 {
+            finish(&mut run, &mut out);
+        }
+    }
+    finish(&mut run, &mut out);
+    out
+}
+
+/// Breaks polylines (given with their pixel positions) where they turn back by more than 135
+/// degrees. plotters draws a thick polyline as one polygon whose inner corner at a vertex lies
+/// d / sin(angle / 2) from it: at the near-reversals of a single-tick spike that corner lands far
+/// outside the panel (the lines through the headers). Pieces have no joins at their ends.
+fn split_sharp_turns(
+    runs: Vec<Vec<(f64, f64)>>,
+    pixel: impl Fn(&(f64, f64)) -> (i32, i32),
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::with_capacity(runs.len());
+    for run in runs {
+        // Consecutive points on one pixel are one vertex to plotters: keep the first.
+        let mut pts: Vec<((f64, f64), (i32, i32))> = Vec::with_capacity(run.len());
+        for p in run {
+            let px = pixel(&p);
+            if pts.last().is_none_or(|l| l.1 != px) {
+                pts.push((p, px));
+            }
+        }
+        let mut piece: Vec<(f64, f64)> = Vec::new();
+        for i in 0..pts.len() {
+            piece.push(pts[i].0);
+            if i > 0 && i + 1 < pts.len() {
+                let (a, b, c) = (pts[i - 1].1, pts[i].1, pts[i + 1].1);
+                let d1 = (f64::from(b.0 - a.0), f64::from(b.1 - a.1));
+                let d2 = (f64::from(c.0 - b.0), f64::from(c.1 - b.1));
+                let dot = d1.0 * d2.0 + d1.1 * d2.1;
+                let norm = (d1.0.hypot(d1.1)) * (d2.0.hypot(d2.1));
+                if dot < -std::f64::consts::FRAC_1_SQRT_2 * norm {
+                    out.push(std::mem::take(&mut piece));
+                    piece.push(pts[i].0);
+                }
+            }
+        }
+        if piece.len() >= 2 {
+            out.push(piece);
+        }
+    }
+    out
 }
 
 /// A tick label: up to four significant digits, no `-0`.
@@ -137,10 +245,15 @@ fn draw_panel(
 ) -> std::result::Result<(), PlotErr> {
     let t0 = f.time_s.first().map_or(0.0, |t| f64::from(*t));
     let t1 = f.time_s.last().map_or(1.0, |t| f64::from(*t)).max(t0 + 1e-3);
-    let (l0, l1) = range(f, &p.left_cols);
-    let (r0, r1) = range(f, &p.right_cols);
+    let (l0, l1, l_clipped) = range(f, &p.left_cols);
+    let (r0, r1, r_clipped) = range(f, &p.right_cols);
+    let title = if l_clipped || r_clipped {
+        format!("{} (peaks beyond the 0.1-99.9 percentiles clipped)", p.title)
+    } else {
+        p.title.to_string()
+    };
     let mut chart = ChartBuilder::on(area)
-        .caption(p.title, ("sans-serif", 24))
+        .caption(title, ("sans-serif", 24))
         .margin_left(10)
         .margin_right(10)
         .margin_top(4)
@@ -179,19 +292,24 @@ fn draw_panel(
         .draw()?;
     let n = f.time_s.len();
     let step = (n / 6000).max(1);
+    let series = |c: usize| -> Vec<(f64, f64)> {
+        (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, c))).collect()
+    };
     for (k, &color) in AXIS.iter().enumerate() {
-        let pts: Vec<(f64, f64)> =
-            (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.left_cols[k]))).collect();
+        let runs = clip_to_band(&series(p.left_cols[k]), l0, l1);
+        let runs = split_sharp_turns(runs, |q| chart.backend_coord(q));
+        let style = color.stroke_width(2);
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))?
+            .draw_series(runs.into_iter().map(|r| PathElement::new(r, style)))?
             .label(p.left.1[k])
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3)));
     }
     for (k, &color) in AXIS.iter().enumerate() {
-        let pts: Vec<(f64, f64)> =
-            (0..n).step_by(step).map(|i| (f64::from(f.time_s[i]), value(f, i, p.right_cols[k]))).collect();
+        let runs = clip_to_band(&series(p.right_cols[k]), r0, r1);
+        let runs = split_sharp_turns(runs, |q| chart.borrow_secondary().backend_coord(q));
+        let style = color.stroke_width(2);
         chart
-            .draw_secondary_series(DashedLineSeries::new(pts, 7, 5, color.stroke_width(2)))?
+            .draw_secondary_series(runs.into_iter().flat_map(|r| DashedLineSeries::new(r, 7, 5, style)))?
             .label(p.right.1[k])
             .legend(move |(x, y)| {
                 EmptyElement::at((x, y))
@@ -224,7 +342,9 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
         f.time_s.len(),
         duration
     );
-    header.draw_text(&title, &("sans-serif", 30).into_text_style(&header), (20, 12))?;
+    let title_style = ("sans-serif", 30).into_text_style(&header);
+    header.draw_text(&title, &title_style, (20, 12))?;
+    let (title_w, _) = header.estimate_text_size(&title, &title_style)?;
     let style = ("sans-serif", 19).into_text_style(&header);
     let mut x = 20i32;
     let y = 62i32;
@@ -240,7 +360,8 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
     }
     let key = "lines: x red, y green, z blue; forces / linear solid (left axis), torques / angular dashed (right axis)";
     let (kw, _) = header.estimate_text_size(key, &style)?;
-    let key_x = (WIDTH as i32 - kw as i32 - 20).max(x);
+    // On the title's line, right-aligned (the phase legend below may be as wide as the figure).
+    let key_x = (WIDTH as i32 - kw as i32 - 20).max(20 + title_w as i32 + 30);
     header.draw_text(key, &style.color(&BLACK.mix(0.7)), (key_x, 18))?;
     let panels = body.split_evenly((4, 1));
     let defs = [
@@ -281,7 +402,7 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
 }
 
 /// Draws episode `episode` of the dataset at `dataset_dir` into a PNG: external wrench, internal
-/// wrench, twist and action against time, the primitive phases shaded with a legend.
+/// wrench, twist and action against time, the phases shaded with a legend.
 pub fn plot_episode(dataset_dir: &Path, episode: u64, png_path: &Path) -> Result<()> {
     let frames = read_episode(dataset_dir, episode)?;
     plot_frames(&frames, png_path)
@@ -298,4 +419,63 @@ pub fn plot_frames(frames: &EpisodeFrames, png_path: &Path) -> Result<()> {
         std::fs::create_dir_all(parent).map_err(crate::error::io(parent))?;
     }
     draw(frames, png_path).map_err(|e| plot_err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clipping_keeps_the_band_and_cuts_at_its_edges() {
+        // A single-tick spike to 100 between samples at 0, inside a band of [-1, 1].
+        let pts = [(0.0, 0.0), (1.0, 0.0), (2.0, 100.0), (3.0, 0.0), (4.0, 0.5)];
+        let runs = clip_to_band(&pts, -1.0, 1.0);
+        assert_eq!(runs.len(), 2, "{runs:?}");
+        assert_eq!(runs[0], vec![(0.0, 0.0), (1.0, 0.0), (1.01, 1.0)]);
+        assert_eq!(runs[1][0], (2.99, 1.0));
+        assert_eq!(runs[1][runs[1].len() - 1], (4.0, 0.5));
+        for r in &runs {
+            assert!(r.iter().all(|p| (-1.0..=1.0).contains(&p.1)), "{r:?}");
+        }
+        // Wholly outside: nothing; a NaN breaks the line.
+        assert!(clip_to_band(&[(0.0, 5.0), (1.0, 6.0)], -1.0, 1.0).is_empty());
+        let runs =
+            clip_to_band(&[(0.0, 0.0), (1.0, 0.0), (2.0, f64::NAN), (3.0, 0.0), (4.0, 0.0)], -1.0, 1.0);
+        assert_eq!(runs.len(), 2);
+    }
+
+    #[test]
+    fn sharp_turns_break_the_line_and_gentle_ones_do_not() {
+        let px = |p: &(f64, f64)| ((p.0 * 10.0) as i32, (p.1 * 10.0) as i32);
+        // Up and straight back down (a spike): two pieces, each a straight line.
+        let spike = vec![(0.0, 0.0), (1.0, 0.0), (1.1, 50.0), (1.2, 0.0), (2.0, 0.0)];
+        let pieces = split_sharp_turns(vec![spike], px);
+        assert_eq!(pieces.len(), 2, "{pieces:?}");
+        // A right angle and repeated pixels: one piece.
+        let bend = vec![(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (1.0, 1.0)];
+        let pieces = split_sharp_turns(vec![bend], px);
+        assert_eq!(pieces, vec![vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)]]);
+    }
+
+    #[test]
+    fn the_range_ignores_rare_spikes_but_not_the_bulk() {
+        let mut f = EpisodeFrames::default();
+        for i in 0..10_000 {
+            f.time_s.push(i as f32 * 1e-3);
+            let mut s = [0.0f32; 18];
+            s[0] = (i as f32 * 0.01).sin();
+            if i == 5000 {
+                s[0] = -350.0;
+            }
+            f.state.push(s);
+            f.action.push([0.0; 6]);
+        }
+        let (lo, hi, clipped) = range(&f, &[0, 1, 2]);
+        assert!(clipped);
+        assert!(lo > -2.0 && lo < -1.0 && hi > 1.0 && hi < 2.0, "{lo} {hi}");
+        // Without the spike nothing is clipped and the whole signal shows.
+        f.state[5000][0] = 0.0;
+        let (lo, hi, clipped) = range(&f, &[0, 1, 2]);
+        assert!(!clipped && lo < -1.0 && hi > 1.0);
+    }
 }

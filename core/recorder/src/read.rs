@@ -86,6 +86,8 @@ pub struct EpisodeFrames {
     pub action: Vec<[f32; ACTION_LEN]>,
     /// `primitive`.
     pub primitive: Vec<String>,
+    /// `phase` (the primitive's label where a dataset has no such column).
+    pub phase: Vec<String>,
 }
 
 fn read_all(path: &Path) -> Result<Vec<RecordBatch>> {
@@ -284,6 +286,8 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
         let action = list(col::ACTION, ACTION_LEN)?;
         let prim = strings(std::slice::from_ref(b), col::PRIMITIVE)
             .unwrap_or_else(|| vec![String::new(); b.num_rows()]);
+        // Datasets written before the phase column: the primitive is the phase.
+        let phase = strings(std::slice::from_ref(b), col::PHASE).unwrap_or_else(|| prim.clone());
         let success = bools(std::slice::from_ref(b), col::SUCCESS);
         for i in 0..b.num_rows() {
             if eps.value(i) as u64 != episode {
@@ -297,6 +301,7 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
             a.copy_from_slice(&action[i * ACTION_LEN..(i + 1) * ACTION_LEN]);
             f.action.push(a);
             f.primitive.push(prim[i].clone());
+            f.phase.push(phase[i].clone());
             if let Some(s) = &success {
                 f.success = s[i];
             }

@@ -63,6 +63,9 @@ pub mod col {
     pub const SUCCESS: &str = "episode.success";
     /// Label of the primitive active at this tick, string.
     pub const PRIMITIVE: &str = "primitive";
+    /// The active primitive's sub-phase at this tick (`wiggle`, `push`), or its label when it
+    /// reports none, string.
+    pub const PHASE: &str = "phase";
 }
 
 fn fixed_list(n: usize) -> DataType {
@@ -82,6 +85,7 @@ pub fn data_schema() -> SchemaRef {
         Field::new(col::TASK_INDEX, DataType::Int64, true),
         Field::new(col::SUCCESS, DataType::Boolean, true),
         Field::new(col::PRIMITIVE, DataType::Utf8, true),
+        Field::new(col::PHASE, DataType::Utf8, true),
     ]))
 }
 
@@ -98,6 +102,7 @@ pub fn features_json() -> Value {
         col::TASK_INDEX: scalar("int64"),
         col::SUCCESS: scalar("bool"),
         col::PRIMITIVE: scalar("string"),
+        col::PHASE: scalar("string"),
     })
 }
 

@@ -321,6 +321,7 @@ pub(crate) fn episode_batch(
             Arc::new(Int64Array::from(vec![0i64; n])),
             Arc::new(BooleanArray::from(vec![input.success; n])),
             Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.label(r)))),
+            Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.phase_label(r)))),
         ],
         (Err(e), _) | (_, Err(e)) => return Err(err(e)),
     };

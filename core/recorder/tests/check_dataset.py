@@ -26,7 +26,7 @@ data = pq.ParquetFile(root / "data/chunk-000/file-000.parquet")
 schema = data.schema_arrow
 names = schema.names
 want = ["observation.state", "action", "timestamp", "frame_index", "episode_index", "index",
-        "task_index", "episode.success", "primitive"]
+        "task_index", "episode.success", "primitive", "phase"]
 check(names == want, f"columns {names}")
 check(schema.field("observation.state").type == pa.list_(pa.float32(), 18), f"state type {schema.field('observation.state').type}")
 check(schema.field("action").type == pa.list_(pa.float32(), 6), f"action type {schema.field('action').type}")
@@ -35,6 +35,7 @@ for c in ["frame_index", "episode_index", "index", "task_index"]:
     check(schema.field(c).type == pa.int64(), f"{c} int64")
 check(schema.field("episode.success").type == pa.bool_(), "success bool")
 check(schema.field("primitive").type == pa.string(), "primitive string")
+check(schema.field("phase").type == pa.string(), "phase string")
 lengths = expected["lengths"]
 check(data.metadata.num_row_groups == len(lengths), f"{data.metadata.num_row_groups} row groups")
 for rg in range(data.metadata.num_row_groups):
@@ -56,6 +57,7 @@ for row in expected["rows"]:
     check([float(v) for v in r["observation.state"]] == row["state"], f"state of {row['episode']}/{row['frame']}")
     check([float(v) for v in r["action"]] == row["action"], f"action of {row['episode']}/{row['frame']}")
     check(r["primitive"] == row["primitive"], f"primitive {r['primitive']} vs {row['primitive']}")
+    check(r["phase"] == row["phase"], f"phase {r['phase']} vs {row['phase']}")
     check(bool(r["episode.success"]) == row["success"], "success")
 
 tasks = pd.read_parquet(root / "meta/tasks.parquet")

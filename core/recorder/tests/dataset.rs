@@ -82,6 +82,7 @@ fn collect_writes_the_lerobot_layout_and_the_values_of_the_trace() {
     assert_eq!(info["features"]["observation.state"]["shape"], serde_json::json!([18]));
     assert_eq!(info["features"]["observation.state"]["names"][6], "f_in_x");
     assert_eq!(info["features"]["observation.state"]["names"][17], "omega_z");
+    assert_eq!(info["features"]["phase"]["dtype"], "string");
     assert_eq!(
         info["features"]["action"]["names"],
         serde_json::json!(["f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z"])
@@ -117,6 +118,7 @@ fn collect_writes_the_lerobot_layout_and_the_values_of_the_trace() {
             assert_eq!(ep.action[i][j], r.feed_forward[j] as f32, "row {i} action {j}");
         }
         assert_eq!(ep.primitive[i], trace.label(r));
+        assert_eq!(ep.phase[i], trace.phase_label(r));
     }
     let s0 = &s.episodes[2];
     assert_eq!(s0.from_index, Some(s.episodes[0].length + s.episodes[1].length));
@@ -271,6 +273,7 @@ fn pyarrow_and_pandas_read_the_dataset() {
                 "state": ep.state[i].to_vec(),
                 "action": ep.action[i].to_vec(),
                 "primitive": ep.primitive[i],
+                "phase": ep.phase[i],
                 "success": ep.success,
             }));
         }

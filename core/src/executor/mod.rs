@@ -387,6 +387,7 @@ impl Executor {
                 feed_forward: ls.feed_forward.into(),
                 policy_output: ls.policy_output.into(),
                 leaf: self.tree.active_leaf().map_or(-1, |l| l as i32),
+                phase: self.tree.active_phase(),
                 depth_m,
                 position_m: [p.x, p.y, p.z],
             });

@@ -15,6 +15,8 @@ pub struct TraceRow {
     pub policy_output: [f64; 6],
     /// Leaf index of the primitive that wrote the command (-1: the executor held).
     pub leaf: i32,
+    /// Sub-phase the primitive reported (`""`: none, see [`crate::primitive::Primitive::phase`]).
+    pub phase: &'static str,
     /// Depth along the nominal hole axis [m].
     pub depth_m: f64,
     /// TCP position in the base frame [m].
@@ -57,5 +59,11 @@ impl Trace {
     /// Label of a row's primitive (`hold` when the executor held).
     pub fn label(&self, row: &TraceRow) -> &str {
         usize::try_from(row.leaf).ok().and_then(|i| self.leaf_labels.get(i)).map_or("hold", |s| s.as_str())
+    }
+
+    /// A row's phase: the primitive's sub-phase, or its label when it reports none (`hold` when
+    /// the executor held), so that every row names a phase.
+    pub fn phase_label<'a>(&'a self, row: &'a TraceRow) -> &'a str {
+        if row.phase.is_empty() { self.label(row) } else { row.phase }
     }
 }

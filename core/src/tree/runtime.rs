@@ -268,6 +268,15 @@ impl TreeRuntime {
         self.writer
     }
 
+    /// Sub-phase of the primitive that wrote the command in the last cycle (`""` when it has
+    /// none, or when no primitive wrote). Allocation-free.
+    pub fn active_phase(&self) -> &'static str {
+        match self.writer.map(|id| self.leaves[id as usize].kind) {
+            Some(LeafKind::Primitive(i)) => self.primitives[i].phase(),
+            _ => "",
+        }
+    }
+
     /// Labels of all leaves, by leaf index.
     pub fn leaf_labels(&self) -> Vec<String> {
         self.leaves.iter().map(|l| self.def.nodes[l.node].label.clone()).collect()
