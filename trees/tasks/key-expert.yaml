@@ -5,7 +5,7 @@ driver:
 object: ../objects/key.yaml
 hole:
   position_m: [0.5, 0.0, 0.1]
-tree: ../expert-insertion.yaml
+tree: ../key-insertion.yaml
 success:
   depth_m: 0.02
 time_limit_s: 15
