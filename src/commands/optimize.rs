@@ -1,4 +1,5 @@
-//! `tacdiff optimize`: CMA-ES over the expert's 18 search parameters (crate tacdiff-experiment).
+//! `tacdiff optimize`: CMA-ES over the expert's parameters (crate tacdiff-experiment): the 18
+//! search parameters of an `expert_insert` tree, or the 12 of the shipped `corner_insert` one.
 
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -22,7 +23,13 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         Ok(t) => t,
         Err(code) => return Ok(code),
     };
-    let space = Space::expert18();
+    let space = Space::for_task(&task).map_err(|e| e.to_string())?;
+    eprintln!(
+        "optimising {} parameters of `{}`: {}",
+        space.dims.len(),
+        space.primitive,
+        space.dims.iter().map(|d| d.label.as_str()).collect::<Vec<_>>().join(", ")
+    );
     let settings = Settings {
         generations: args.generations,
         population: args.population,

@@ -81,6 +81,41 @@ impl Space {
         }
     }
 
+    /// The shipped expert's parameters on the `corner_insert` primitive (cost is dominated by
+    /// the fixed stage durations on success, by the forces and the tilt on failure): the four
+    /// stage durations, the tilt and shift, the pushes and lateral forces, and the wiggle
+    /// (yaw search) amplitude and frequency.
+    pub fn corner12() -> Self {
+        Self {
+            primitive: "corner_insert".into(),
+            dims: vec![
+                Dimension::new("tilt_time_s", &[], 0.2, 1.2, "t_tilt"),
+                Dimension::new("drop_time_s", &[], 0.05, 0.6, "t_drop"),
+                Dimension::new("slide_time_s", &[], 0.3, 2.5, "t_slide"),
+                Dimension::new("stand_time_s", &[], 0.3, 2.5, "t_stand"),
+                Dimension::new("tilt_rad", &[], 0.05, 0.3, "tilt"),
+                Dimension::new("offset_m", &[], 0.0, 0.006, "offset"),
+                Dimension::new("push_n", &[], 2.0, 20.0, "push"),
+                Dimension::new("slide_push_n", &[], 1.0, 10.0, "slide_push"),
+                Dimension::new("corner_force_n", &[], 1.0, 10.0, "f_corner"),
+                Dimension::new("insert_corner_force_n", &[], 0.0, 5.0, "f_corner_in"),
+                Dimension::new("yaw_torque_nm", &[], 0.0, 0.3, "a_tz"),
+                Dimension::new("yaw_frequency_hz", &[], 0.2, 4.0, "f_tz"),
+            ],
+        }
+    }
+
+    /// The space for a task's tree: [`Space::expert18`] when it has an `expert_insert` action,
+    /// else [`Space::corner12`] when it has a `corner_insert` one (the shipped expert).
+    pub fn for_task(task: &LoadedTask) -> Result<Self, ExperimentError> {
+        for space in [Self::expert18(), Self::corner12()] {
+            if target_node(task, &space.primitive).is_ok() {
+                return Ok(space);
+            }
+        }
+        Err(err("the task's tree has no `expert_insert` or `corner_insert` action to optimise"))
+    }
+
     /// The values of a unit-cube point, clamped to the ranges.
     pub fn decode(&self, x: &[f64]) -> Vec<f64> {
         self.dims.iter().zip(x).map(|(d, u)| d.lo + u.clamp(0.0, 1.0) * (d.hi - d.lo)).collect()
@@ -393,6 +428,16 @@ mod tests {
         }
         let out = s.decode(&[2.0; 18]);
         assert_eq!(out[0], s.dims[0].hi);
+    }
+
+    #[test]
+    fn the_corner_space_is_scalar_and_round_trips() {
+        let s = Space::corner12();
+        assert!(s.dims.iter().all(|d| d.indices.is_empty() && d.lo < d.hi));
+        let v: Vec<f64> = s.dims.iter().map(|d| 0.5 * (d.lo + d.hi)).collect();
+        for (a, b) in s.decode(&s.encode(&v)).iter().zip(&v) {
+            assert!((a - b).abs() < 1e-12);
+        }
     }
 
     #[test]

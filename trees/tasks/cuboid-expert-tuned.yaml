@@ -1,0 +1,12 @@
+name: cuboid-expert-tuned
+description: The CMA-ES-tuned expert insertion skill on the cuboid, simulated Panda (MuJoCo), hole perturbed per seed.
+driver:
+  plugin: mujoco
+object: ../objects/cuboid.yaml
+hole:
+  position_m: [0.5, 0.0, 0.1]
+tree: ../expert-insertion-tuned.yaml
+success:
+  depth_m: 0.02
+time_limit_s: 15
+trials: 10
