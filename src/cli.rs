@@ -56,13 +56,15 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Tune the expert's 18 search parameters (expert_insert: 6 amplitudes, 5 frequencies,
-    /// 5 phases, 2 stiffnesses) by CMA-ES over seeded trials; cost time/15 on success, 1 + pose
-    /// error on failure. Writes the best parameters as YAML.
+    /// Tune the expert's parameters by CMA-ES over seeded trials; cost time/15 on success,
+    /// 1 + pose error on failure. The search space follows the tree: an `expert_insert` action
+    /// gives the reference's 18 (6 amplitudes, 5 frequencies, 5 phases, 2 stiffnesses), a
+    /// `corner_insert` action (the shipped expert) 12 of its timings, offsets and forces.
+    /// Writes the best parameters as YAML.
     ///
     ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out best.yaml
     Optimize {
-        /// The task file (its tree must contain an `expert_insert` action).
+        /// The task file (its tree must contain an `expert_insert` or `corner_insert` action).
         task: PathBuf,
         /// Override a task field: KEY=VALUE with a dotted key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -161,8 +163,9 @@ pub enum Command {
         /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
         #[arg(long)]
         beta2: Option<f64>,
-        /// libtorch threads (0: all cores).
-        #[arg(long, default_value_t = 0)]
+        /// libtorch threads (0: libtorch's choice, all cores). One is the default: on a 2-core
+        /// machine shared with other work, two threads were 4x slower per step (spin-waiting).
+        #[arg(long, default_value_t = 1)]
         threads: usize,
     },
     /// Inspect a recorded dataset: summary, or a plot of one episode.

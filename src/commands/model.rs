@@ -37,12 +37,14 @@ fn row_json(r: &BenchRow, calls: usize) -> serde_json::Value {
 /// `tacdiff bench inference`.
 pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<ExitCode, String> {
     let mut models = bench::random_df_models(&[1, 2, 3, 4], 7).map_err(|e| e.to_string())?;
+    let mut released: Vec<(String, PathBuf)> = Vec::new();
     match released_dir() {
         Some(d) => {
             for (n, k) in [(128, 1), (256, 2), (512, 3)] {
                 let p = d.join(format!("TacDiffusion_model_{n}.onnx"));
                 if p.is_file() {
                     models.push((format!("released-DF{k}"), load_model(&p)?));
+                    released.push((format!("released-DF{k}"), p));
                 }
             }
         }
@@ -61,76 +63,102 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
     eprintln!("timing {} models x {} variants, {seconds} s each ...", models.len(), variants.len());
     let rows = bench::run(&models, &variants, seconds, 2).map_err(|e| e.to_string())?;
     let calls = models.first().map_or(58, |(_, m)| m.config.steps + m.config.extra_steps);
-    // ONNX Runtime on the project's whole-sampler export of the same models: one session call
-    // per action, the same 58 network calls.
-    let mut onnx_rows = Vec::new();
-    for (name, m) in &models {
-        match onnx_rates(m, seconds) {
-            Ok((median, p10, p90, actions)) => {
-                onnx_rows.push((name.clone(), m.config.hidden, median, p10, p90, actions))
+    // ONNX Runtime on the project's whole-sampler export of the same models (one session call
+    // per action, the same 58 network calls), then libtorch on the same weights and noise
+    // (58 module calls), then ONNX Runtime on the authors' graphs as released.
+    let mut other: Vec<OtherRow> = Vec::new();
+    let mut timed = |backend: &'static str, variant: &'static str, rows: Vec<(String, usize, Rates)>| {
+        for (model, neurons, r) in rows {
+            other.push(OtherRow { model, neurons, backend, variant, rates: r });
+        }
+    };
+    timed("onnx", "ort 1T, project export", each(&models, "onnx", |m| onnx_rates(m, seconds)));
+    timed("torch", "libtorch 1T", each(&models, "torch", |m| torch_rates(m, seconds)));
+    let mut released_graph = Vec::new();
+    for (name, path) in &released {
+        match tacdiff_policy_onnx::OnnxPolicy::load(path, &tacdiff_policy_onnx::OnnxOptions::default()) {
+            Ok(mut p) => {
+                let obs = bench::sample_observation(1);
+                let hidden = models.iter().find(|(n, _)| n == name).map_or(0, |(_, m)| m.config.hidden);
+                match rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string())) {
+                    Ok(r) => released_graph.push((name.clone(), hidden, r)),
+                    Err(e) => eprintln!("note: {}: {e}", path.display()),
+                }
             }
             Err(e) => {
-                eprintln!("note: onnx rows skipped: {e}");
+                eprintln!("note: released-graph rows skipped: {e}");
                 break;
             }
         }
     }
-    // libtorch on the same weights and noise: 58 module calls per action, one thread.
-    let mut torch_rows = Vec::new();
-    for (name, m) in &models {
-        match torch_rates(m, seconds) {
-            Ok((median, p10, p90, actions)) => {
-                torch_rows.push((name.clone(), m.config.hidden, median, p10, p90, actions))
-            }
-            Err(e) => {
-                eprintln!("note: torch rows skipped: {e}");
-                break;
-            }
-        }
-    }
+    timed("onnx", "ort 1T, released graph", released_graph);
     if json {
         let mut v: Vec<_> = rows.iter().map(|r| row_json(r, calls)).collect();
-        for (name, n, median, p10, p90, actions) in &torch_rows {
+        for o in &other {
             v.push(serde_json::json!({
-                "model": name, "neurons": n, "backend": "torch", "variant": "libtorch 1T", "network_calls": calls,
-                "actions_per_s_median": median, "actions_per_s_p10": p10, "actions_per_s_p90": p90, "actions": actions,
-            }));
-        }
-        for (name, n, median, p10, p90, actions) in &onnx_rows {
-            v.push(serde_json::json!({
-                "model": name, "neurons": n, "backend": "onnx", "variant": "ort 1T", "network_calls": calls,
-                "actions_per_s_median": median, "actions_per_s_p10": p10, "actions_per_s_p90": p90, "actions": actions,
+                "model": o.model, "neurons": o.neurons, "backend": o.backend, "variant": o.variant,
+                "network_calls": calls, "actions_per_s_median": o.rates.0, "actions_per_s_p10": o.rates.1,
+                "actions_per_s_p90": o.rates.2, "actions": o.rates.3,
             }));
         }
         println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
     } else {
         print!("{}", bench::format_table(&rows));
-        for (name, n, median, p10, p90, actions) in &onnx_rows {
+        for o in &other {
+            let (median, p10, p90, actions) = o.rates;
             println!(
-                "{name:<14} {n:>5} onnx/ORT 1T (project export, one session call) median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)"
-            );
-        }
-        for (name, n, median, p10, p90, actions) in &torch_rows {
-            println!(
-                "{name:<14} {n:>5} torch/libtorch 1T (58 module calls per action) median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)"
+                "{:<14} {:>5} {:<6} {:<24} median {median:.0}/s  p10 {p10:.0}  p90 {p90:.0}  ({actions} actions)",
+                o.model, o.neurons, o.backend, o.variant
             );
         }
         println!(
-            "backends: native (pure Rust), onnx (ONNX Runtime 1.31, the project's export), torch (libtorch 2.15)."
+            "backends: native (pure Rust), onnx (ONNX Runtime 1.31: the project's export with the noise as an input, \
+             or the released graph with in-graph noise), torch (libtorch 2.15). {calls} network calls per action."
         );
     }
     Ok(ExitCode::SUCCESS)
 }
 
+/// Median, p10 and p90 actions per second, and the number of actions timed.
+type Rates = (f64, f64, f64, usize);
+
+/// A benchmark row of a backend other than native.
+struct OtherRow {
+    model: String,
+    neurons: usize,
+    backend: &'static str,
+    variant: &'static str,
+    rates: Rates,
+}
+
+/// `time` for every model, stopping at the first failure (a missing runtime), with a note.
+fn each(
+    models: &[(String, Model)],
+    backend: &str,
+    mut time: impl FnMut(&Model) -> Result<Rates, String>,
+) -> Vec<(String, usize, Rates)> {
+    let mut out = Vec::new();
+    for (name, m) in models {
+        match time(m) {
+            Ok(r) => out.push((name.clone(), m.config.hidden, r)),
+            Err(e) => {
+                eprintln!("note: {backend} rows skipped: {e}");
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// Actions per second of the torch backend on `m`: median, p10, p90.
-fn torch_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String> {
+fn torch_rates(m: &Model, seconds: f64) -> Result<Rates, String> {
     let mut p = tacdiff_policy_torch::TorchPolicy::from_model(m, 0, 1).map_err(|e| e.to_string())?;
     let obs = bench::sample_observation(1);
     rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string()))
 }
 
 /// Actions per second of ONNX Runtime on the project's sampler export of `m`: median, p10, p90.
-fn onnx_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String> {
+fn onnx_rates(m: &Model, seconds: f64) -> Result<Rates, String> {
     let mut p = tacdiff_policy_onnx::OnnxPolicy::from_model(m, &tacdiff_policy_onnx::OnnxOptions::default())
         .map_err(|e| e.to_string())?;
     let obs = bench::sample_observation(1);
@@ -139,10 +167,7 @@ fn onnx_rates(m: &Model, seconds: f64) -> Result<(f64, f64, f64, usize), String>
 
 /// Times `act` one call at a time for `seconds` (after one warm-up call, at least 5 calls):
 /// median, p10 and p90 of the per-call rate, and the call count.
-fn rates(
-    seconds: f64,
-    mut act: impl FnMut() -> Result<(), String>,
-) -> Result<(f64, f64, f64, usize), String> {
+fn rates(seconds: f64, mut act: impl FnMut() -> Result<(), String>) -> Result<Rates, String> {
     act()?;
     let mut rates = Vec::new();
     let start = std::time::Instant::now();

@@ -3,6 +3,7 @@
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -126,7 +127,14 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let pb = bar(1, "{spinner} epoch {msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})");
     let csv_path = args.out.join("loss.csv");
-    let mut csv = String::from("epoch,steps,lr,train_loss,val_loss,wall_s\n");
+    // Written as the epochs finish, so an interrupted run keeps its history.
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?,
+    );
+    let mut csv_err: Option<std::io::Error> = None;
+    if let Err(e) = writeln!(csv, "epoch,steps,lr,train_loss,val_loss,wall_s") {
+        csv_err = Some(e);
+    }
     let outcome = tacdiff_policy_torch::train(
         &cfg,
         &set,
@@ -138,10 +146,15 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
         },
         |r: &EpochRecord| {
             let val = r.val_loss.map_or(String::new(), |v| format!("{v:.6}"));
-            csv.push_str(&format!(
-                "{},{},{:.6e},{:.6},{val},{:.2}\n",
+            let line = writeln!(
+                csv,
+                "{},{},{:.6e},{:.6},{val},{:.2}",
                 r.epoch, r.steps, r.lr, r.train_loss, r.wall_s
-            ));
+            )
+            .and_then(|()| csv.flush());
+            if let Err(e) = line {
+                csv_err.get_or_insert(e);
+            }
             if r.val_loss.is_some() {
                 let line = format!(
                     "epoch {:>5}  steps {:>7}  lr {:.2e}  train {:.5}  val {val}  ({:.0} s)",
@@ -154,7 +167,10 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
     )
     .map_err(|e| e.to_string())?;
     pb.finish_and_clear();
-    std::fs::write(&csv_path, &csv).map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    drop(csv);
+    if let Some(e) = csv_err {
+        return Err(format!("{}: {e}", csv_path.display()));
+    }
 
     let weights = args.out.join("model.safetensors");
     outcome.model.save(&weights).map_err(|e| e.to_string())?;
@@ -233,6 +249,7 @@ fn plot_losses(history: &[EpochRecord], neurons: usize, png: &Path) -> Result<()
         .configure_mesh()
         .x_desc("epoch")
         .y_desc("MSE of the predicted noise")
+        .y_labels(15)
         .x_label_formatter(&|v| format!("{v:.0}"))
         .y_label_formatter(&|v| format!("{v:.3}"))
         .label_style(("sans-serif", 16))
