@@ -310,7 +310,8 @@ pub fn train(
             let more = ((budget - elapsed) / per_epoch).floor().max(0.0) as usize;
             planned = planned.min(epoch + more).max(epoch);
         }
-        let val = if epoch.is_multiple_of(cfg.val_every) || epoch == planned { validate(&net)? } else { None };
+        let val =
+            if epoch.is_multiple_of(cfg.val_every) || epoch == planned { validate(&net)? } else { None };
         if val.is_some() {
             last_val = val;
         }
