@@ -154,6 +154,11 @@ pub enum Command {
         /// insertion, so approach and contact are left out.
         #[arg(long, value_delimiter = ',', default_value = "approach,contact")]
         skip_primitives: Vec<String>,
+        /// Keep only ticks in these phases (comma-separated; the dataset's `phase` column), for
+        /// a policy that replaces part of a primitive, e.g. `wiggle,push` for
+        /// trees/diffusion-aligned-insertion.yaml.
+        #[arg(long, value_delimiter = ',')]
+        phases: Vec<String>,
         /// Train on failed episodes too (default: successful ones only).
         #[arg(long)]
         include_failed: bool,

@@ -303,6 +303,10 @@ fn train_writes_a_model_that_every_backend_samples_alike() {
             assert!((x - y).abs() <= 1e-4 * y.abs().max(1e-2), "{b} {m:?} vs native {:?}", means[0].1);
         }
     }
+    // A phase filter that matches nothing leaves nothing to train on: a clear error.
+    let out = tacdiff(&["train", "--data", &data_s, "--out", &model_s, "--phases", "no-such-phase"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("0 samples"), "{}", text(&out.stderr));
     let png = dir.join("denoise.png");
     let out =
         tacdiff(&["model", "plot-denoise", &weights, "--samples", "3", "-o", &png.display().to_string()]);

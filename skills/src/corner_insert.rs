@@ -26,6 +26,11 @@ use tacdiff_core::spatial::{Pose, Wrench, damping_for, diagonal6};
 
 const PARAMS: &[ParamSpec] = &[
     ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
+    ParamSpec::flag(
+        "align_only",
+        false,
+        "succeed at the end of the stand-up (tilt, drop, slide, stand only), leaving the insertion to the next leaf (a policy)",
+    ),
     ParamSpec::vector(
         "corner_m",
         "m",
@@ -189,6 +194,7 @@ pub struct CornerInsert {
     engaged: f64,
     engaged_k_yaw: f64,
     t_stand: f64,
+    align_only: bool,
     push: f64,
     slide_push: f64,
     fc: f64,
@@ -215,6 +221,7 @@ pub(crate) fn factory() -> SkillFactory {
         |p: &Params| {
             Ok(Box::new(CornerInsert {
                 depth: p.scalar("depth_m"),
+                align_only: p.flag("align_only"),
                 corner: p.vector::<2>("corner_m"),
                 offset: p.scalar("offset_m"),
                 shift: p.vector::<2>("shift_m"),
@@ -325,6 +332,15 @@ impl Primitive for CornerInsert {
             ("slide", self.tilted, self.fc, self.slide_push)
         } else if t < t_up + self.t_stand {
             ("stand", self.tilted.slerp(&self.upright, (t - t_up) / self.t_stand), self.fc, self.push)
+        } else if self.align_only {
+            // Upright in the hole's corner: hand over with the stand-up's last command.
+            still(
+                cmd,
+                Pose::from_parts(p.translation, self.upright),
+                Wrench::new(0.0, 0.0, self.push, 0.0, 0.0, 0.0),
+            );
+            self.set_gains(cmd, &self.k_slide);
+            return Ok(Status::Success);
         } else if state == InsertState::Stuck {
             // Resting on the lip, not going in: search in yaw.
             ("wiggle", self.upright, self.fc_in, self.push)
@@ -422,6 +438,35 @@ mod tests {
         // Back on the lip: wiggle again.
         let (seen, _) = run(p.as_mut(), 5.4, 0.5, 0.0, 10.0)?;
         assert_eq!(seen, ["wiggle"]);
+        Ok(())
+    }
+    #[test]
+    fn align_only_succeeds_after_the_stand_up() -> Result<(), PluginError> {
+        let f = factory();
+        let mut params = Params::defaults(f.params());
+        params.set("align_only", tacdiff_core::params::ParamValue::Bool(true));
+        let mut p = f.create(&params)?;
+        let (seen, _) = run(p.as_mut(), 0.0, 3.85, 0.0, 10.0)?;
+        assert_eq!(seen, ["tilt", "drop", "slide", "stand"]);
+        let hole = Pose::identity();
+        let state = RobotState::default();
+        let obs = Observation([0.0; 18]);
+        let ctx = TickContext {
+            time_s: 3.95,
+            dt_s: 1e-3,
+            state: &state,
+            observation: &obs,
+            hole: &hole,
+            depth_m: 0.0,
+        };
+        let mut cmd = Command::hold(Pose::identity());
+        assert_eq!(p.tick(&ctx, &mut cmd)?, Status::Success);
+        // The hand-over command pushes along the axis, upright, with the stand-up's gains.
+        match cmd.feed_forward {
+            tacdiff_core::command::FeedForward::Wrench(w) => assert_eq!(w[2], 10.0),
+            _ => panic!("a direct wrench is expected"),
+        }
+        assert_eq!(cmd.stiffness[(5, 5)], 0.0);
         Ok(())
     }
 }

@@ -21,6 +21,22 @@ const PARAMS: &[ParamSpec] = &[
         "Cartesian stiffness K around the hole pose",
     ),
     ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
+    ParamSpec::scalar(
+        "min_damping",
+        "N s/m",
+        0.0,
+        0.0,
+        1e4,
+        "translational damping floor where K is (near) zero (a compliant axis still needs damping)",
+    ),
+    ParamSpec::scalar(
+        "min_rot_damping",
+        "Nm s/rad",
+        0.0,
+        0.0,
+        1e3,
+        "rotational damping floor where K is (near) zero",
+    ),
 ];
 
 /// The policy-insert primitive.
@@ -28,6 +44,7 @@ pub struct PolicyInsert {
     depth: f64,
     stiffness: [f64; 6],
     zeta: f64,
+    floors: [f64; 2],
 }
 
 pub(crate) fn factory() -> SkillFactory {
@@ -37,7 +54,8 @@ pub(crate) fn factory() -> SkillFactory {
         PARAMS,
         |p: &Params| {
             let (stiffness, zeta) = impedance(p);
-            Ok(Box::new(PolicyInsert { depth: p.scalar("depth_m"), stiffness, zeta }))
+            let floors = [p.scalar("min_damping"), p.scalar("min_rot_damping")];
+            Ok(Box::new(PolicyInsert { depth: p.scalar("depth_m"), stiffness, zeta, floors }))
         },
     )
 }
@@ -51,6 +69,53 @@ impl Primitive for PolicyInsert {
         still(cmd, in_hole(ctx.hole, Vector3::new(0.0, 0.0, self.depth)), Wrench::zeros());
         cmd.feed_forward = FeedForward::Policy;
         set_impedance(cmd, &self.stiffness, self.zeta);
+        for i in 0..6 {
+            let floor = self.floors[usize::from(i >= 3)];
+            if cmd.damping[(i, i)] < floor {
+                cmd.damping[(i, i)] = floor;
+            }
+        }
         Ok(if ctx.depth_m >= self.depth { Status::Success } else { Status::Running })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tacdiff_core::observation::Observation;
+    use tacdiff_core::params::ParamValue;
+    use tacdiff_core::primitive::PrimitiveFactory;
+    use tacdiff_core::robot::RobotState;
+    use tacdiff_core::spatial::Pose;
+
+    #[test]
+    fn damping_floors_hold_where_the_stiffness_is_zero() -> Result<(), PluginError> {
+        let f = factory();
+        let mut params = Params::defaults(f.params());
+        params.set("stiffness", ParamValue::Vector(vec![0.0, 0.0, 0.0, 100.0, 100.0, 1.0]));
+        params.set("damping_ratio", ParamValue::Scalar(2.5));
+        params.set("min_damping", ParamValue::Scalar(40.0));
+        params.set("min_rot_damping", ParamValue::Scalar(0.2));
+        let mut p = f.create(&params)?;
+        let (hole, state, obs) = (Pose::identity(), RobotState::default(), Observation([0.0; 18]));
+        let ctx = TickContext {
+            time_s: 0.0,
+            dt_s: 1e-3,
+            state: &state,
+            observation: &obs,
+            hole: &hole,
+            depth_m: 0.0,
+        };
+        let mut cmd = Command::hold(Pose::identity());
+        p.start(&ctx)?;
+        assert_eq!(p.tick(&ctx, &mut cmd)?, Status::Running);
+        assert!(matches!(cmd.feed_forward, FeedForward::Policy));
+        for i in 0..3 {
+            assert_eq!(cmd.damping[(i, i)], 40.0, "axis {i}");
+        }
+        // 2 zeta sqrt(K) = 50 about x and y is above the floor; 2 zeta sqrt(1) = 5 about z too.
+        assert!((cmd.damping[(3, 3)] - 50.0).abs() < 1e-9);
+        assert!((cmd.damping[(5, 5)] - 5.0).abs() < 1e-9);
+        Ok(())
     }
 }

@@ -33,6 +33,8 @@ pub struct TrainArgs {
     pub max_samples: Option<usize>,
     /// Primitives whose ticks are left out.
     pub skip_primitives: Vec<String>,
+    /// When not empty, only ticks in these phases are kept.
+    pub phases: Vec<String>,
     /// Also train on failed episodes.
     pub include_failed: bool,
     /// Normalise inputs and actions.
@@ -71,8 +73,15 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
     for e in &eps {
         let f = read_episode(&args.data, *e).map_err(|e| e.to_string())?;
         frames += f.state.len();
-        let keep: Vec<bool> =
-            f.primitive.iter().map(|p| !args.skip_primitives.iter().any(|s| s == p)).collect();
+        let keep: Vec<bool> = f
+            .primitive
+            .iter()
+            .zip(&f.phase)
+            .map(|(p, ph)| {
+                !args.skip_primitives.iter().any(|s| s == p)
+                    && (args.phases.is_empty() || args.phases.iter().any(|s| s == ph))
+            })
+            .collect();
         set.push_episode(&f.state, &f.action, &keep, LAG);
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
@@ -118,9 +127,10 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
         set.thin(all.div_ceil(max));
     }
     eprintln!(
-        "{} episodes, {frames} frames -> {all} samples (ticks outside {:?}, previous = {LAG} ticks back){}; read in {:.1} s",
+        "{} episodes, {frames} frames -> {all} samples (ticks outside {:?}{}, previous = {LAG} ticks back){}; read in {:.1} s",
         episodes,
         args.skip_primitives,
+        if args.phases.is_empty() { String::new() } else { format!(", in phases {:?}", args.phases) },
         if set.len() < all { format!(", thinned to {}", set.len()) } else { String::new() },
         t0.elapsed().as_secs_f64()
     );
@@ -186,6 +196,7 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
     let last_val = outcome.history.iter().rev().find_map(|r| r.val_loss);
     let summary = serde_json::json!({
         "data": args.data.display().to_string(), "episodes": episodes, "frames": frames,
+        "skip_primitives": args.skip_primitives, "phases": args.phases,
         "samples": all, "samples_used": set.len(), "train_samples": outcome.split.0, "val_samples": outcome.split.1,
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),

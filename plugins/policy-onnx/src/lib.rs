@@ -348,7 +348,7 @@ impl Policy for OnnxPolicy {
 pub struct OnnxFactory;
 
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::text(
+    ParamSpec::path(
         "model",
         None,
         "A safetensors model (config JSON beside it; its sampler is exported to ONNX in memory) or an .onnx graph with inputs `input` [1, 36] and optionally `noise` [1, L].",

@@ -175,7 +175,7 @@ impl Policy for TorchPolicy {
 pub struct TorchFactory;
 
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::text(
+    ParamSpec::path(
         "model",
         None,
         "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
