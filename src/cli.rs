@@ -1,6 +1,6 @@
 //! Command-line interface.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 /// Force-domain robot skills: behaviour trees, diffusion policies and a 1 kHz impedance executor.
@@ -114,7 +114,9 @@ pub enum Command {
         set: Vec<String>,
     },
     /// Train the diffusion policy's noise estimator (DDPM, libtorch on the CPU) on a recorded
-    /// dataset. Writes MODEL_DIR/model.safetensors with model.json (the config), model.onnx (the
+    /// dataset.
+    ///
+    /// Writes MODEL_DIR/model.safetensors with model.json (the config), model.onnx (the
     /// whole sampler, noise as an input), model-step.onnx (one estimator call), loss.csv,
     /// loss.png and train.json. Defaults are the released script's (1500 epochs, batch 4096,
     /// lr 1e-3 with cosine decay, 80/20 split, validation every 5 epochs, seed 42); `--budget`
@@ -122,57 +124,7 @@ pub enum Command {
     /// Examples:
     ///   tacdiff train --data out/cuboid-demos --neurons 512 --out models/df3
     ///   tacdiff train --data out/cuboid-demos --neurons 128 --out models/df1 --budget 600 --max-samples 400000
-    Train {
-        /// The LeRobot dataset (from `tacdiff collect`).
-        #[arg(long, value_name = "DIR")]
-        data: PathBuf,
-        /// Width N of fc1..fc3: 128, 256, 512, 1024 are DF1..DF4 (any width >= 1 works).
-        #[arg(long, default_value_t = 512)]
-        neurons: usize,
-        /// Output folder (created).
-        #[arg(long, value_name = "MODEL_DIR")]
-        out: PathBuf,
-        /// Planned epochs (the cosine decay spans them).
-        #[arg(long, default_value_t = 1500)]
-        epochs: usize,
-        /// Minibatch size.
-        #[arg(long, default_value_t = 4096)]
-        batch: usize,
-        /// Initial learning rate (Adam).
-        #[arg(long, default_value_t = 1e-3)]
-        lr: f64,
-        /// Seed of the split, initialisation, batches and noise.
-        #[arg(long, default_value_t = 42)]
-        seed: u64,
-        /// Wall-clock budget in seconds: the planned epochs shrink to fit (re-planned every epoch).
-        #[arg(long, value_name = "SECONDS")]
-        budget: Option<f64>,
-        /// Use at most this many samples (every k-th), for a short budget.
-        #[arg(long)]
-        max_samples: Option<usize>,
-        /// Primitives whose ticks are not trained on (comma-separated): the policy replaces the
-        /// insertion, so approach and contact are left out.
-        #[arg(long, value_delimiter = ',', default_value = "approach,contact")]
-        skip_primitives: Vec<String>,
-        /// Keep only ticks in these phases (comma-separated; the dataset's `phase` column), for
-        /// a policy that replaces part of a primitive, e.g. `wiggle,push` for
-        /// trees/diffusion-aligned-insertion.yaml.
-        #[arg(long, value_delimiter = ',')]
-        phases: Vec<String>,
-        /// Train on failed episodes too (default: successful ones only).
-        #[arg(long)]
-        include_failed: bool,
-        /// Normalise inputs and actions (off in the released code; statistics saved with the model).
-        #[arg(long)]
-        normalise: bool,
-        /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
-        #[arg(long)]
-        beta2: Option<f64>,
-        /// libtorch threads (0: libtorch's choice, all cores). One is the default: on a 2-core
-        /// machine shared with other work, two threads were 4x slower per step (spin-waiting).
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-    },
+    Train(TrainArgs),
     /// Inspect a recorded dataset: summary, or a plot of one episode.
     Dataset {
         /// What to do.
@@ -224,6 +176,60 @@ pub enum Command {
         #[arg(long)]
         markdown: bool,
     },
+}
+
+/// Options of `tacdiff train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// The LeRobot dataset (from `tacdiff collect`).
+    #[arg(long, value_name = "DIR")]
+    pub data: PathBuf,
+    /// Width N of fc1..fc3: 128, 256, 512, 1024 are DF1..DF4 (any width >= 1 works).
+    #[arg(long, default_value_t = 512)]
+    pub neurons: usize,
+    /// Output folder (created).
+    #[arg(long, value_name = "MODEL_DIR")]
+    pub out: PathBuf,
+    /// Planned epochs (the cosine decay spans them).
+    #[arg(long, default_value_t = 1500)]
+    pub epochs: usize,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 4096)]
+    pub batch: usize,
+    /// Initial learning rate (Adam).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Seed of the split, initialisation, batches and noise.
+    #[arg(long, default_value_t = 42)]
+    pub seed: u64,
+    /// Wall-clock budget in seconds: the planned epochs shrink to fit (re-planned every epoch).
+    #[arg(long, value_name = "SECONDS")]
+    pub budget: Option<f64>,
+    /// Use at most this many samples (every k-th), for a short budget.
+    #[arg(long)]
+    pub max_samples: Option<usize>,
+    /// Primitives whose ticks are not trained on (comma-separated): the policy replaces the
+    /// insertion, so approach and contact are left out.
+    #[arg(long, value_delimiter = ',', default_value = "approach,contact")]
+    pub skip_primitives: Vec<String>,
+    /// Keep only ticks in these phases (comma-separated; the dataset's `phase` column), for
+    /// a policy that replaces part of a primitive, e.g. `wiggle,push` for
+    /// trees/diffusion-aligned-insertion.yaml.
+    #[arg(long, value_delimiter = ',')]
+    pub phases: Vec<String>,
+    /// Train on failed episodes too (default: successful ones only).
+    #[arg(long)]
+    pub include_failed: bool,
+    /// Normalise inputs and actions (off in the released code; statistics saved with the model).
+    #[arg(long)]
+    pub normalise: bool,
+    /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
+    #[arg(long)]
+    pub beta2: Option<f64>,
+    /// libtorch threads (0: libtorch's choice, all cores). One is the default: on a 2-core
+    /// machine shared with other work, two threads were 4x slower per step (spin-waiting).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// `tacdiff sim` subcommands.

@@ -14,7 +14,7 @@
 //! (lift, shift and tilt), `drop`, `slide`, `stand`, then `wiggle` / `push`.
 
 use crate::factory::SkillFactory;
-use crate::motion::{in_hole, still};
+use crate::motion::{floor_damping, in_hole, set_impedance, still};
 use crate::state::{DetectorConfig, InsertState, StateDetector};
 use std::f64::consts::TAU;
 use tacdiff_core::command::Command;
@@ -22,7 +22,7 @@ use tacdiff_core::nalgebra::{Unit, UnitQuaternion, Vector3};
 use tacdiff_core::params::{ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
-use tacdiff_core::spatial::{Pose, Wrench, damping_for, diagonal6};
+use tacdiff_core::spatial::{Pose, Wrench};
 
 const PARAMS: &[ParamSpec] = &[
     ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
@@ -263,14 +263,8 @@ pub(crate) fn factory() -> SkillFactory {
 
 impl CornerInsert {
     fn set_gains(&self, cmd: &mut Command, k: &[f64; 6]) {
-        cmd.stiffness = diagonal6(k);
-        cmd.damping = damping_for(&cmd.stiffness, self.zeta);
-        for i in 0..6 {
-            let floor = if i < 3 { self.d_min } else { self.d_rot_min };
-            if cmd.damping[(i, i)] < floor {
-                cmd.damping[(i, i)] = floor;
-            }
-        }
+        set_impedance(cmd, k, self.zeta);
+        floor_damping(cmd, self.d_min, self.d_rot_min);
     }
 }
 

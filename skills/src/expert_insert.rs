@@ -16,33 +16,40 @@ use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Wrench, damping_for, diagonal6};
 
+/// The reference skill's search oscillation (see [`search_wrench`]): amplitude per axis.
+pub const SEARCH_AMPLITUDE: ParamSpec = ParamSpec::vector(
+    "search_amplitude",
+    "N, Nm",
+    &[3.0, 3.0, 0.0, 0.3, 0.3, 0.0],
+    0.0,
+    100.0,
+    "search: feed-forward oscillation amplitude per axis, TCP frame (search_a)",
+);
+/// Frequency per axis of the search oscillation.
+pub const SEARCH_FREQUENCY: ParamSpec = ParamSpec::vector(
+    "search_frequency_hz",
+    "Hz",
+    &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
+    0.0,
+    20.0,
+    "search: oscillation frequency per axis (search_f)",
+);
+/// Phase per axis of the search oscillation.
+pub const SEARCH_PHASE: ParamSpec = ParamSpec::vector(
+    "search_phase_rad",
+    "rad",
+    &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
+    -7.0,
+    7.0,
+    "search: oscillation phase per axis (search_phi)",
+);
+
 const PARAMS: &[ParamSpec] = &[
     ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "constant push along the TCP z axis (f_push)"),
     ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
-    ParamSpec::vector(
-        "search_amplitude",
-        "N, Nm",
-        &[3.0, 3.0, 0.0, 0.3, 0.3, 0.0],
-        0.0,
-        100.0,
-        "search: feed-forward oscillation amplitude per axis, TCP frame (search_a)",
-    ),
-    ParamSpec::vector(
-        "search_frequency_hz",
-        "Hz",
-        &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
-        0.0,
-        20.0,
-        "search: oscillation frequency per axis (search_f)",
-    ),
-    ParamSpec::vector(
-        "search_phase_rad",
-        "rad",
-        &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
-        -7.0,
-        7.0,
-        "search: oscillation phase per axis (search_phi)",
-    ),
+    SEARCH_AMPLITUDE,
+    SEARCH_FREQUENCY,
+    SEARCH_PHASE,
     ParamSpec::vector(
         "search_stiffness",
         "N/m, Nm/rad",

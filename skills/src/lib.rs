@@ -20,7 +20,7 @@ mod wiggle;
 pub use approach::Approach;
 pub use contact::Contact;
 pub use corner_insert::CornerInsert;
-pub use expert_insert::{ExpertInsert, search_wrench};
+pub use expert_insert::{ExpertInsert, SEARCH_AMPLITUDE, SEARCH_FREQUENCY, SEARCH_PHASE, search_wrench};
 pub use factory::SkillFactory;
 pub use policy_insert::PolicyInsert;
 pub use push_insert::PushInsert;

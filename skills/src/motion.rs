@@ -11,6 +11,18 @@ pub fn set_impedance(cmd: &mut Command, stiffness: &[f64; 6], damping_ratio: f64
     cmd.damping = damping_for(&cmd.stiffness, damping_ratio);
 }
 
+/// Raises the damping to at least `translational` [N s/m] on x, y, z and `rotational`
+/// [Nm s/rad] about them: an axis with (near) zero stiffness gets D = 2 zeta sqrt(K) = 0 and
+/// would bounce.
+pub fn floor_damping(cmd: &mut Command, translational: f64, rotational: f64) {
+    for i in 0..6 {
+        let floor = if i < 3 { translational } else { rotational };
+        if cmd.damping[(i, i)] < floor {
+            cmd.damping[(i, i)] = floor;
+        }
+    }
+}
+
 /// Stiffness and damping ratio from the standard parameter names.
 pub fn impedance(p: &Params) -> ([f64; 6], f64) {
     (p.vector::<6>("stiffness"), p.scalar("damping_ratio"))

@@ -2,7 +2,7 @@
 //! through its filter (the paper's Figure 1). x_d is the hole pose at the goal depth.
 
 use crate::factory::SkillFactory;
-use crate::motion::{impedance, in_hole, set_impedance, still};
+use crate::motion::{floor_damping, impedance, in_hole, set_impedance, still};
 use tacdiff_core::command::{Command, FeedForward};
 use tacdiff_core::nalgebra::Vector3;
 use tacdiff_core::params::{ParamSpec, Params};
@@ -69,12 +69,7 @@ impl Primitive for PolicyInsert {
         still(cmd, in_hole(ctx.hole, Vector3::new(0.0, 0.0, self.depth)), Wrench::zeros());
         cmd.feed_forward = FeedForward::Policy;
         set_impedance(cmd, &self.stiffness, self.zeta);
-        for i in 0..6 {
-            let floor = self.floors[usize::from(i >= 3)];
-            if cmd.damping[(i, i)] < floor {
-                cmd.damping[(i, i)] = floor;
-            }
-        }
+        floor_damping(cmd, self.floors[0], self.floors[1]);
         Ok(if ctx.depth_m >= self.depth { Status::Success } else { Status::Running })
     }
 }

@@ -69,39 +69,7 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Collect { task, episodes, out, jobs, set } => {
             collect::run(collect::CollectArgs { task, episodes, out, jobs, set })
         }
-        Command::Train {
-            data,
-            neurons,
-            out,
-            epochs,
-            batch,
-            lr,
-            seed,
-            budget,
-            max_samples,
-            skip_primitives,
-            phases,
-            include_failed,
-            normalise,
-            beta2,
-            threads,
-        } => train::run(train::TrainArgs {
-            data,
-            neurons,
-            out,
-            epochs,
-            batch,
-            lr,
-            seed,
-            budget,
-            max_samples,
-            skip_primitives,
-            phases,
-            include_failed,
-            normalise,
-            threads,
-            beta2,
-        }),
+        Command::Train(args) => train::run(&args),
         Command::Dataset { action } => match action {
             crate::cli::DatasetCommand::Plot { dir, episode, out } => {
                 dataset::plot(&dir, episode, out.as_deref())

@@ -4,46 +4,14 @@
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 use tacdiff_diffusion_model::{ModelConfig, Schedule};
 use tacdiff_policy_torch::{EpochRecord, TrainConfig, TrainingSet};
 use tacdiff_recorder::{read_episode, read_summary};
 
-/// Arguments of `tacdiff train`.
-pub struct TrainArgs {
-    /// The LeRobot dataset.
-    pub data: PathBuf,
-    /// Width N.
-    pub neurons: usize,
-    /// Output folder.
-    pub out: PathBuf,
-    /// Planned epochs.
-    pub epochs: usize,
-    /// Batch.
-    pub batch: usize,
-    /// Learning rate.
-    pub lr: f64,
-    /// Seed.
-    pub seed: u64,
-    /// Budget [s].
-    pub budget: Option<f64>,
-    /// At most this many samples (evenly thinned).
-    pub max_samples: Option<usize>,
-    /// Primitives whose ticks are left out.
-    pub skip_primitives: Vec<String>,
-    /// When not empty, only ticks in these phases are kept.
-    pub phases: Vec<String>,
-    /// Also train on failed episodes.
-    pub include_failed: bool,
-    /// Normalise inputs and actions.
-    pub normalise: bool,
-    /// libtorch threads.
-    pub threads: usize,
-    /// beta2 of the schedule.
-    pub beta2: Option<f64>,
-}
+use crate::cli::TrainArgs;
 
 /// Ticks between the current and the previous observation (the released buffer's -1 and -7).
 const LAG: usize = 6;
@@ -100,7 +68,7 @@ fn bar(len: u64, template: &str) -> ProgressBar {
 }
 
 /// `tacdiff train`.
-pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
+pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     let mut model = ModelConfig::with_hidden(args.neurons);
     model.normalise = args.normalise;
     if let Some(b2) = args.beta2 {
@@ -118,7 +86,7 @@ pub fn run(args: TrainArgs) -> Result<ExitCode, String> {
         ..TrainConfig::default()
     };
     let t0 = Instant::now();
-    let (mut set, episodes, frames) = load(&args)?;
+    let (mut set, episodes, frames) = load(args)?;
     let all = set.len();
     if let Some(max) = args.max_samples
         && max > 0

@@ -121,18 +121,8 @@ impl Model {
                 self.config.noise_len()
             )));
         }
-        let x: Vec<f32> = match &self.norm {
-            Some(n) => obs.iter().zip(&n.obs_mean).zip(&n.obs_std).map(|((v, m), s)| (v - m) / s).collect(),
-            None => obs.to_vec(),
-        };
-        let denorm = |y: &[f32]| -> Vec<f32> {
-            match &self.norm {
-                Some(n) => {
-                    y.iter().zip(&n.action_mean).zip(&n.action_std).map(|((v, m), s)| v * s + m).collect()
-                }
-                None => y.to_vec(),
-            }
-        };
+        let x = self.norm.as_ref().map_or_else(|| obs.to_vec(), |n| n.input(obs));
+        let denorm = |y: &[f32]| self.norm.as_ref().map_or_else(|| y.to_vec(), |n| n.action(y));
         let mut y = noise[..a].to_vec();
         for c in 0..schedule.calls() {
             let k = schedule.coefficients(schedule.index_of_call(c));

@@ -82,6 +82,18 @@ pub struct Normalisation {
     pub action_std: Vec<f32>,
 }
 
+impl Normalisation {
+    /// The network input of raw inputs: (x - mean) / std.
+    pub fn input(&self, obs: &[f32]) -> Vec<f32> {
+        obs.iter().zip(&self.obs_mean).zip(&self.obs_std).map(|((v, m), s)| (v - m) / s).collect()
+    }
+
+    /// The raw action of a network output: y std + mean.
+    pub fn action(&self, y: &[f32]) -> Vec<f32> {
+        y.iter().zip(&self.action_mean).zip(&self.action_std).map(|((v, m), s)| v * s + m).collect()
+    }
+}
+
 /// A complete noise estimator: config plus every weight.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {

@@ -9,13 +9,12 @@
 //! contact ([`tacdiff_skills::state::StateDetector`]). An internal clock advances by 1 / `rate_hz`
 //! per call; set it to the task's `policy.rate_hz`.
 
-use std::f64::consts::FRAC_PI_2;
 use tacdiff_core::observation::PolicyInput;
 use tacdiff_core::params::{ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
-use tacdiff_skills::search_wrench;
 use tacdiff_skills::state::{DetectorConfig, InsertState, StateDetector};
+use tacdiff_skills::{SEARCH_AMPLITUDE, SEARCH_FREQUENCY, SEARCH_PHASE, search_wrench};
 
 /// Parameters of the backend.
 pub const PARAMS: &[ParamSpec] = &[
@@ -28,30 +27,9 @@ pub const PARAMS: &[ParamSpec] = &[
         "calls per second (the task's policy.rate_hz): the clock step",
     ),
     ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis (f_push)"),
-    ParamSpec::vector(
-        "search_amplitude",
-        "N, Nm",
-        &[3.0, 3.0, 0.0, 0.3, 0.3, 0.0],
-        0.0,
-        100.0,
-        "search: feed-forward oscillation amplitude per axis (search_a)",
-    ),
-    ParamSpec::vector(
-        "search_frequency_hz",
-        "Hz",
-        &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
-        0.0,
-        20.0,
-        "search: oscillation frequency per axis (search_f)",
-    ),
-    ParamSpec::vector(
-        "search_phase_rad",
-        "rad",
-        &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
-        -7.0,
-        7.0,
-        "search: oscillation phase per axis (search_phi)",
-    ),
+    SEARCH_AMPLITUDE,
+    SEARCH_FREQUENCY,
+    SEARCH_PHASE,
     ParamSpec::vector(
         "hole_axis",
         "1",

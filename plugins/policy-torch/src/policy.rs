@@ -114,17 +114,10 @@ impl TorchPolicy {
             )));
         }
         let a = self.action_dim;
-        let x: Vec<f32> = match &self.norm {
-            Some(n) => obs.iter().zip(&n.obs_mean).zip(&n.obs_std).map(|((v, m), s)| (v - m) / s).collect(),
-            None => obs.to_vec(),
-        };
-        let denorm = |y: Vec<f32>| -> Vec<f32> {
-            match &self.norm {
-                Some(n) => {
-                    y.iter().zip(&n.action_mean).zip(&n.action_std).map(|((v, m), s)| v * s + m).collect()
-                }
-                None => y,
-            }
+        let x = self.norm.as_ref().map_or_else(|| obs.to_vec(), |n| n.input(obs));
+        let denorm = |y: Vec<f32>| match &self.norm {
+            Some(n) => n.action(&y),
+            None => y,
         };
         let x = matrix(&x, self.input_width);
         let y = tch::no_grad(|| -> Result<Vec<f32>, TorchError> {

@@ -221,17 +221,8 @@ pub fn train(
         None
     };
 
-    let sched = Schedule::new(c);
-    let sqrt_ab = Tensor::from_slice(&sched.alpha_bar.iter().map(|a| a.sqrt() as f32).collect::<Vec<_>>());
-    let sqrt_1m =
-        Tensor::from_slice(&sched.alpha_bar.iter().map(|a| (1.0 - a).sqrt() as f32).collect::<Vec<_>>());
+    let forward = ForwardProcess::new(c);
     let steps_t = c.steps as i64;
-    let noisy = |y0: &Tensor, ti: &Tensor, eps: &Tensor| -> (Tensor, Tensor) {
-        let a = sqrt_ab.index_select(0, ti).unsqueeze(1);
-        let b = sqrt_1m.index_select(0, ti).unsqueeze(1);
-        let t_in = (ti.to_kind(Kind::Float) / steps_t as f64).unsqueeze(1);
-        (y0 * a + eps * b, t_in)
-    };
     // Validation: one fixed (t, eps) per sample, so successive figures compare.
     let va_t = Tensor::randint_low(1, steps_t + 1, [n_val_used as i64], (Kind::Int64, Device::Cpu));
     let va_eps = Tensor::randn([n_val_used as i64, 6], (Kind::Float, Device::Cpu));
@@ -251,7 +242,7 @@ pub fn train(
                 let len = chunk.min(n_val_used as i64 - off);
                 let (x, y0) = (x_va.narrow(0, off, len), y_va.narrow(0, off, len));
                 let (ti, eps) = (va_t.narrow(0, off, len), va_eps.narrow(0, off, len));
-                let (yt, t_in) = noisy(&y0, &ti, &eps);
+                let (yt, t_in) = forward.noisy(&y0, &ti, &eps);
                 let pred = net.forward(&x, &yt, &t_in, false);
                 total += f64_of(&(pred - eps).square().sum(Kind::Double))?;
                 off += len;
@@ -279,7 +270,7 @@ pub fn train(
             let (x, y0) = (x_tr.index_select(0, &idx), y_tr.index_select(0, &idx));
             let ti = Tensor::randint_low(1, steps_t + 1, [len], (Kind::Int64, Device::Cpu));
             let eps = Tensor::randn([len, 6], (Kind::Float, Device::Cpu));
-            let (yt, t_in) = noisy(&y0, &ti, &eps);
+            let (yt, t_in) = forward.noisy(&y0, &ti, &eps);
             // A batch of one has no batch statistics: skip it (the released loader drops nothing,
             // but PyTorch raises there too).
             if len < 2 {
@@ -330,6 +321,31 @@ pub fn train(
     Ok(TrainOutcome { model, history, split: (n_train, n_val) })
 }
 
+/// The forward (noising) process of the schedule: y_t = sqrt(alpha_bar_t) y_0 +
+/// sqrt(1 - alpha_bar_t) eps, coefficients computed in f64.
+struct ForwardProcess {
+    sqrt_ab: Tensor,
+    sqrt_1m: Tensor,
+    steps: f64,
+}
+
+impl ForwardProcess {
+    fn new(c: &ModelConfig) -> Self {
+        let ab = Schedule::new(c).alpha_bar;
+        let table =
+            |f: &dyn Fn(f64) -> f64| Tensor::from_slice(&ab.iter().map(|a| f(*a) as f32).collect::<Vec<_>>());
+        Self { sqrt_ab: table(&f64::sqrt), sqrt_1m: table(&|a| (1.0 - a).sqrt()), steps: c.steps as f64 }
+    }
+
+    /// y_t and the network's time input t / T for schedule indices `ti` [B].
+    fn noisy(&self, y0: &Tensor, ti: &Tensor, eps: &Tensor) -> (Tensor, Tensor) {
+        let a = self.sqrt_ab.index_select(0, ti).unsqueeze(1);
+        let b = self.sqrt_1m.index_select(0, ti).unsqueeze(1);
+        let t_in = (ti.to_kind(Kind::Float) / self.steps).unsqueeze(1);
+        (y0 * a + eps * b, t_in)
+    }
+}
+
 /// The loss of `model` on fixed-seed noise over the given samples (used by tests to compare a
 /// trained model against an untrained one on held-out data).
 pub fn denoising_loss(model: &Model, data: &TrainingSet, seed: u64) -> Result<f64, TorchError> {
@@ -345,12 +361,8 @@ pub fn denoising_loss(model: &Model, data: &TrainingSet, seed: u64) -> Result<f6
         x = (x - Tensor::from_slice(&nm.obs_mean)) / Tensor::from_slice(&nm.obs_std);
         y0 = (y0 - Tensor::from_slice(&nm.action_mean)) / Tensor::from_slice(&nm.action_std);
     }
-    let sched = Schedule::new(c);
     let ti = Tensor::randint_low(1, c.steps as i64 + 1, [n], (Kind::Int64, Device::Cpu));
     let eps = Tensor::randn([n, 6], (Kind::Float, Device::Cpu));
-    let ab: Vec<f32> = sched.alpha_bar.iter().map(|a| *a as f32).collect();
-    let ab = Tensor::from_slice(&ab).index_select(0, &ti).unsqueeze(1);
-    let yt = &y0 * ab.sqrt() + &eps * (-&ab + 1.0).sqrt();
-    let t_in = (ti.to_kind(Kind::Float) / c.steps as f64).unsqueeze(1);
+    let (yt, t_in) = ForwardProcess::new(c).noisy(&y0, &ti, &eps);
     tch::no_grad(|| f64_of(&(net.forward(&x, &yt, &t_in, false) - eps).square().mean(Kind::Float)))
 }
