@@ -178,7 +178,10 @@ fn a_non_finite_observation_is_refused_and_the_trial_ends_holding() {
     state.external_wrench[0] = f64::NAN;
     exec.set_state(&state, &RobotModel::default());
     let err = exec.compute_tick(0.0).expect_err("refused");
-    assert!(err.contains("not finite"), "{err}");
+    assert!(
+        matches!(err, EndReason::Fault(tacdiff_core::safety::Fault::Unphysical { quantity: "measured state", .. })),
+        "{err}"
+    );
     assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 0, "the policy must not see NaN");
 }
 
@@ -298,6 +301,7 @@ fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
         policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
         record_trace: true,
         budget_ns: 1_000_000,
+        safety: Default::default(),
     };
     let mut exec =
         tacdiff_core::executor::Executor::new(driver, tree, filter, Some(policy), None, signals, config);
@@ -313,4 +317,78 @@ fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
     // And the executor got the policy back after the trial.
     let again = exec.run_trial(1).expect("runs again");
     assert_eq!(again.ticks, 300);
+}
+
+/// An executor on the paced (real-time) point mass, built by hand like a real robot's.
+fn realtime_executor(
+    filter: Box<dyn tacdiff_core::filter::Filter>,
+    faults: &[tacdiff_core::safety::inject::FaultSpec],
+    time_limit_s: f64,
+) -> tacdiff_core::executor::Executor {
+    use tacdiff_core::driver::DriverFactory;
+    use tacdiff_core::safety::inject::{Plugins, inject};
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut reg = registry(&calls);
+    let body = diffusion_task_with_tree(POLICY_ONLY);
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let ctx = tacdiff_core::driver::DriverContext { object_file: None, hole: task.hole, seed: 0 };
+    let inner =
+        tacdiff_driver_point_mass::PointMassFactory.create(&task.driver_params, &ctx).expect("driver");
+    let mut info = inner.info().clone();
+    info.simulated = false;
+    let driver = Box::new(Paced { inner, info, next: None });
+    let policy = reg.policy("push").expect("push").create(task.policy_params.as_ref().expect("params")).ok();
+    let Plugins { driver, filter, policy } = inject(faults, Plugins { driver, filter, policy });
+    let signals = Arc::new(tacdiff_core::script::Signals::default());
+    let engine = tacdiff_core::script::ScriptEngine::new(signals.clone(), Default::default());
+    let tree = tacdiff_core::tree::TreeRuntime::build(task.tree.clone(), &reg, &engine).expect("tree");
+    let config = tacdiff_core::executor::ExecutorConfig {
+        time_limit_s,
+        hole: task.hole,
+        success: task.spec.success.clone(),
+        policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
+        record_trace: true,
+        budget_ns: 1_000_000,
+        safety: Default::default(),
+    };
+    tacdiff_core::executor::Executor::new(driver, tree, filter, policy, None, signals, config)
+}
+
+#[test]
+fn in_real_time_a_policy_that_stops_answering_trips_the_action_age_limit() {
+    use tacdiff_core::safety::inject::{FaultKind, FaultSpec};
+    let stall = FaultSpec { kind: FaultKind::PolicyStall, at_s: 0.1, duration_s: None, wrench: None, factor: None };
+    let filter = Box::new(tacdiff_filter_hold::HoldFilter);
+    let mut exec = realtime_executor(filter, &[stall], 2.0);
+    let out = exec.run_trial(0).expect("runs");
+    match &out.reason {
+        EndReason::Fault(tacdiff_core::safety::Fault::ActionStale { age_s }) => {
+            assert!(*age_s > 0.2 && *age_s < 0.25, "age {age_s}")
+        }
+        r => panic!("ended with {r}"),
+    }
+    // Stopped about 0.2 s after the last action (plus the 50 ms stop), long before the limit.
+    assert!(out.time_s < 0.5, "ran {} s", out.time_s);
+}
+
+/// A filter that spends `ms` of wall time per step on the 1 kHz thread.
+struct SlowFilter(u64);
+
+impl tacdiff_core::filter::Filter for SlowFilter {
+    fn reset(&mut self, _: &tacdiff_core::spatial::Wrench) {}
+    fn step(&mut self, t: &tacdiff_core::spatial::Wrench) -> Result<tacdiff_core::spatial::Wrench, PluginError> {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < std::time::Duration::from_millis(self.0) {
+            std::hint::spin_loop();
+        }
+        Ok(*t)
+    }
+}
+
+#[test]
+fn in_real_time_overruns_in_a_row_stop_the_task() {
+    let mut exec = realtime_executor(Box::new(SlowFilter(2)), &[], 2.0);
+    let out = exec.run_trial(0).expect("runs");
+    assert_eq!(out.reason, EndReason::Fault(tacdiff_core::safety::Fault::Overruns { in_a_row: 10 }), "{}", out.reason);
+    assert!(out.ticks < 100, "{} ticks", out.ticks);
 }

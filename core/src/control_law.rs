@@ -58,10 +58,14 @@ pub fn cartesian_inertia(model: &RobotModel) -> Matrix6<f64> {
 
 /// The joint torques of the law, before limits.
 pub fn joint_torques(inp: &LawInputs<'_>) -> JointVector {
-    let f = cartesian_wrench(inp);
-    let mut tau = inp.model.jacobian.transpose() * f + inp.model.coriolis;
-    if inp.add_gravity {
-        tau += inp.model.gravity;
+    torques_from_wrench(inp.model, &cartesian_wrench(inp), inp.add_gravity)
+}
+
+/// tau = J^T F + C q_dot (+ g) for a Cartesian wrench F in the base frame.
+pub fn torques_from_wrench(model: &RobotModel, wrench_base: &Vector6<f64>, add_gravity: bool) -> JointVector {
+    let mut tau = model.jacobian.transpose() * wrench_base + model.coriolis;
+    if add_gravity {
+        tau += model.gravity;
     }
     tau
 }

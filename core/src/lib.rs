@@ -23,5 +23,6 @@ pub mod executor;
 pub mod script;
 pub mod success;
 pub mod task;
+pub mod safety;
 pub mod timing;
 pub mod tree;

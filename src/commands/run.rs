@@ -33,14 +33,14 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
     }
     for n in [
         "ff_fx", "ff_fy", "ff_fz", "ff_tx", "ff_ty", "ff_tz", "df_fx", "df_fy", "df_fz", "df_tx", "df_ty",
-        "df_tz",
+        "df_tz", "cmd_fx", "cmd_fy", "cmd_fz", "cmd_tx", "cmd_ty", "cmd_tz",
     ] {
         write!(f, ",{n}")?;
     }
     writeln!(f, ",depth_m,x_m,y_m,z_m,primitive,phase")?;
     for r in &trace.rows {
         write!(f, "{:.4}", r.time_s)?;
-        for v in r.observation.iter().chain(r.feed_forward.iter()).chain(r.policy_output.iter()) {
+        for v in r.observation.iter().chain(&r.feed_forward).chain(&r.policy_output).chain(&r.wrench) {
             write!(f, ",{v:.6e}")?;
         }
         writeln!(
@@ -186,10 +186,16 @@ fn summarise(
         let results: Vec<_> = c
             .outcomes
             .iter()
-            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences}))
+            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "peaks": o.peaks}))
             .collect();
+        let mut peaks = tacdiff_core::safety::Peaks::default();
+        for o in &c.outcomes {
+            peaks.merge(&o.peaks);
+        }
         let v = serde_json::json!({
             "task": name,
+            "peaks": peaks,
+            "safety_stops": c.outcomes.iter().filter(|o| o.reason.is_safety_stop()).count(),
             "trials": n,
             "successes": ok.len(),
             "success_rate": rate,

@@ -79,15 +79,9 @@ pub struct CollectSummary {
     pub robot_s: f64,
 }
 
-/// Words for why a trial ended.
+/// Words for why a trial ended (the reason's own `Display`).
 pub fn reason_text(r: &EndReason) -> String {
-    match r {
-        EndReason::Success => "success".into(),
-        EndReason::TimeLimit => "time limit".into(),
-        EndReason::TreeFailed => "tree failed".into(),
-        EndReason::TreeEndedShort => "tree ended short of the goal".into(),
-        EndReason::Error(m) => format!("error: {m}"),
-    }
+    r.to_string()
 }
 
 fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {

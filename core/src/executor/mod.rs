@@ -4,48 +4,41 @@
 //! tick the tree, whose active primitive writes the command; resolve the feed-forward wrench
 //! (the primitive's own, or the policy's through the filter); apply the control law; clamp to the
 //! driver's torque and rate limits; send. The compute part (driver excluded) is timed into a
-//! fixed histogram. Nothing in the loop allocates, locks, logs or does I/O; errors end the trial.
+//! fixed histogram. Nothing in the loop allocates, locks, logs or does I/O.
+//!
+//! The safety monitor ([`crate::safety`]) checks the measured state before the tree runs, the
+//! command and feed-forward after it, and the whole commanded wrench before it becomes joint
+//! torques. A trip, a fault or an error inside the trial starts the one defined stop (hold the
+//! pose, ramp the feed-forward to zero), after which the trial ends with the named reason.
 
+mod end;
 mod policy_runner;
+mod policy_worker;
 mod slot;
 mod trace;
 
-pub use policy_runner::{PolicyTiming, RealtimePolicy, VirtualPolicy};
+pub use end::EndReason;
+pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
+pub use policy_worker::{CallError, PolicyWorker};
 pub use slot::SeqSlot;
 pub use trace::{Trace, TraceRow};
 
 use crate::command::{Command, FeedForward};
-use crate::control_law::{LawInputs, TorqueLimits, internal_wrench, joint_torques};
+use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
 use crate::driver::{DriverError, RobotDriver};
 use crate::filter::Filter;
 use crate::observation::{Observation, ObservationHistory};
 use crate::policy::Policy;
 use crate::primitive::{Status, TickContext};
 use crate::robot::{RobotModel, RobotState};
+use crate::safety::{Fault, Limit, Monitor, Peaks, SafetyLimits, Source, Trip, Violation};
 use crate::script::{Condition, SignalValues, Signals};
-use crate::spatial::{JointVector, Pose, Wrench};
+use crate::spatial::{Damping, JointVector, Pose, Stiffness, Wrench, damping_for, diagonal6, rotate6};
 use crate::success::{SuccessSpec, depth, goal_error};
 use crate::timing::TickTimer;
 use crate::tree::TreeRuntime;
-use serde::Serialize;
 use std::sync::Arc;
-use std::time::Instant;
-
-/// Why a trial ended.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "snake_case", tag = "kind", content = "detail")]
-pub enum EndReason {
-    /// The success predicate held.
-    Success,
-    /// The time limit passed first.
-    TimeLimit,
-    /// The tree failed.
-    TreeFailed,
-    /// The tree succeeded but the success predicate did not hold.
-    TreeEndedShort,
-    /// A primitive, script, policy, filter or the driver failed; the message says which.
-    Error(String),
-}
+use std::time::{Duration, Instant};
 
 /// The result of one trial.
 #[derive(Clone, Debug)]
@@ -74,6 +67,8 @@ pub struct TrialOutcome {
     pub end_pose: Pose,
     /// The hole the trial was judged against (the driver's true hole when it knows it).
     pub judged_hole: Pose,
+    /// The largest commanded and measured values of the trial (before any stop).
+    pub peaks: Peaks,
 }
 
 /// What the executor runs besides its plugins.
@@ -91,6 +86,8 @@ pub struct ExecutorConfig {
     pub record_trace: bool,
     /// A tick's compute budget for the overrun count [ns].
     pub budget_ns: u64,
+    /// Limits, reflexes and watchdogs.
+    pub safety: SafetyLimits,
 }
 
 /// The executor and everything it owns for a run.
@@ -99,6 +96,7 @@ pub struct Executor {
     tree: TreeRuntime,
     filter: Box<dyn Filter>,
     policy: Option<Box<dyn Policy>>,
+    worker: Option<PolicyWorker>,
     success_condition: Option<Condition>,
     signals: Arc<Signals>,
     config: ExecutorConfig,
@@ -123,12 +121,55 @@ struct LoopState {
     virtual_policy: VirtualPolicy,
     realtime_policy: Option<RealtimePolicy>,
     timer: TickTimer,
+    monitor: Monitor,
+    stop: Option<Stopping>,
+    hold_stiffness: Stiffness,
+    hold_damping: Damping,
+    inference_deadline: Duration,
+    action_age_ticks: u64,
+    overruns_in_a_row: u32,
+}
+
+/// A stop in progress: hold `pose`, ramp the feed-forward from `from` to zero.
+struct Stopping {
+    reason: EndReason,
+    pose: Pose,
+    from: Wrench,
+    done: u64,
+    total: u64,
 }
 
 /// The end of one tick's computation.
 struct TickResult {
     tau: JointVector,
     tree_status: Status,
+    /// The stop finished this tick: the trial ends with this reason.
+    end: Option<EndReason>,
+}
+
+fn trip_reason(t: Trip) -> EndReason {
+    match t {
+        Trip::Limit(v) => EndReason::SafetyStop(v),
+        Trip::Fault(f) => EndReason::Fault(f),
+    }
+}
+
+fn policy_stop_reason(stop: PolicyStop, period_s: f64, time_s: f64) -> EndReason {
+    match stop {
+        PolicyStop::Stalled(waited_s) => EndReason::Fault(Fault::PolicyStalled { waited_s }),
+        PolicyStop::Lost => EndReason::Fault(Fault::PolicyLost),
+        PolicyStop::Stale(ticks) => EndReason::Fault(Fault::ActionStale { age_s: ticks * period_s }),
+        PolicyStop::NonFinite(axis) => EndReason::SafetyStop(Violation {
+            limit: Limit::NonFinite,
+            source: Source::Policy,
+            axis: Some(axis),
+            value: f64::NAN,
+            bound: 0.0,
+            time_s,
+        }),
+        PolicyStop::BadInput => EndReason::Error("observation is not finite; the policy was not called".into()),
+        PolicyStop::Failed(e) => EndReason::Error(format!("policy: {e}")),
+    }
 }
 
 impl Executor {
@@ -144,7 +185,8 @@ impl Executor {
         config: ExecutorConfig,
     ) -> Self {
         let info = driver.info().clone();
-        let ticks = (config.time_limit_s / info.period_s).ceil() as usize + 2;
+        let stop_ticks = (config.safety.stop_ramp_s / info.period_s).ceil() as usize;
+        let ticks = (config.time_limit_s / info.period_s).ceil() as usize + stop_ticks + 2;
         let mut trace = Trace::with_capacity(if config.record_trace { ticks } else { 0 });
         trace.leaf_labels = tree.leaf_labels();
         let loop_state = LoopState {
@@ -163,8 +205,15 @@ impl Executor {
             virtual_policy: VirtualPolicy::new(config.policy_timing),
             realtime_policy: None,
             timer: TickTimer::new(config.budget_ns),
+            monitor: Monitor::new(config.safety.clone(), &config.hole),
+            stop: None,
+            hold_stiffness: diagonal6(&config.safety.hold_stiffness),
+            hold_damping: damping_for(&diagonal6(&config.safety.hold_stiffness), 1.0),
+            inference_deadline: Duration::from_secs_f64(config.safety.inference_deadline_s),
+            action_age_ticks: (config.safety.action_age_s / info.period_s).ceil() as u64,
+            overruns_in_a_row: 0,
         };
-        Self { driver, tree, filter, policy, success_condition, signals, config, loop_state, trace }
+        Self { driver, tree, filter, policy, worker: None, success_condition, signals, config, loop_state, trace }
     }
 
     /// The trace of the last trial (empty unless `record_trace`).
@@ -186,8 +235,34 @@ impl Executor {
         self.trace.clear();
         self.filter.reset(&Wrench::zeros());
         let simulated = self.driver.info().simulated;
-        if let Some(p) = self.policy.as_mut() {
-            p.reset(seed);
+        let mut early_end = None;
+        if simulated {
+            // Virtual time: the policy answers on its own thread, behind the inference deadline.
+            if self.worker.is_none()
+                && let Some(p) = self.policy.take()
+            {
+                self.worker = PolicyWorker::start(p);
+                if self.worker.is_none() {
+                    early_end = Some(EndReason::Error("the policy's thread could not be started".into()));
+                }
+            }
+            if let Some(w) = self.worker.as_mut() {
+                match w.reset(seed, self.loop_state.inference_deadline) {
+                    Ok(()) => {}
+                    Err(CallError::Stalled(d)) => {
+                        early_end = Some(EndReason::Fault(Fault::PolicyStalled { waited_s: d.as_secs_f64() }));
+                    }
+                    Err(_) => early_end = Some(EndReason::Fault(Fault::PolicyLost)),
+                }
+            }
+        } else {
+            if let Some(w) = self.worker.take() {
+                self.policy = w.into_policy();
+            }
+            if let Some(mut p) = self.policy.take() {
+                p.reset(seed);
+                self.loop_state.realtime_policy = Some(RealtimePolicy::start(p));
+            }
         }
         let ls = &mut self.loop_state;
         ls.history.clear();
@@ -197,15 +272,16 @@ impl Executor {
         ls.policy_output = Wrench::zeros();
         ls.virtual_policy.reset();
         ls.timer = TickTimer::new(self.config.budget_ns);
-        if !simulated && let Some(p) = self.policy.take() {
-            ls.realtime_policy = Some(RealtimePolicy::start(p));
-        }
+        ls.monitor.reset();
+        ls.stop = None;
+        ls.overruns_in_a_row = 0;
         let limit_ticks = (self.config.time_limit_s / ls.period_s).round() as u64;
-        let mut reason = EndReason::TimeLimit;
+        let mut reason = early_end.clone().unwrap_or(EndReason::TimeLimit);
         let mut ticks = 0u64;
         let mut first = true;
         let mut start_pose = Pose::identity();
-        while ticks < limit_ticks {
+        // A stop that starts near the limit still runs to its end.
+        while early_end.is_none() && (ticks < limit_ticks || self.loop_state.stop.is_some()) {
             let ls = &mut self.loop_state;
             if let Err(e) = self.driver.read(&mut ls.state, &mut ls.model) {
                 reason = EndReason::Error(e.to_string());
@@ -222,24 +298,41 @@ impl Executor {
             let t0 = Instant::now();
             let result = self.compute(time_s);
             let ls = &mut self.loop_state;
-            ls.timer.record(t0.elapsed().as_nanos() as u64);
-            let result = match result {
-                Ok(r) => r,
-                Err(msg) => {
-                    reason = EndReason::Error(msg);
-                    break;
+            let elapsed = t0.elapsed().as_nanos() as u64;
+            // In virtual time the policy's inference is simulated: count the executor's own work.
+            let own = elapsed.saturating_sub(ls.virtual_policy.policy_ns);
+            ls.timer.record(own);
+            if !simulated {
+                ls.overruns_in_a_row = if own > self.config.budget_ns { ls.overruns_in_a_row + 1 } else { 0 };
+                if ls.overruns_in_a_row >= self.config.safety.overruns_in_a_row {
+                    let in_a_row = ls.overruns_in_a_row;
+                    Self::begin_stop(ls, EndReason::Fault(Fault::Overruns { in_a_row }));
                 }
-            };
+            }
             if let Err(e) = self.driver.write(&result.tau) {
                 reason = EndReason::Error(e.to_string());
                 break;
             }
             ticks += 1;
-            if self.config.success.reached(&judged_hole, &self.loop_state.state.pose)
-                && self.extra_condition_holds()
-            {
-                reason = EndReason::Success;
+            if let Some(end) = result.end {
+                reason = end;
                 break;
+            }
+            if self.loop_state.stop.is_some() {
+                continue;
+            }
+            if self.config.success.reached(&judged_hole, &self.loop_state.state.pose) {
+                match self.extra_condition_holds() {
+                    Ok(true) => {
+                        reason = EndReason::Success;
+                        break;
+                    }
+                    Ok(false) => {}
+                    Err(message) => {
+                        Self::begin_stop(&mut self.loop_state, EndReason::Fault(Fault::Condition { message }));
+                        continue;
+                    }
+                }
             }
             match result.tree_status {
                 Status::Running => {}
@@ -272,28 +365,67 @@ impl Executor {
             start_pose,
             end_pose: ls.state.pose,
             judged_hole,
+            peaks: ls.monitor.peaks,
         })
     }
 
-    fn extra_condition_holds(&mut self) -> bool {
-        self.success_condition.as_mut().is_none_or(|c| c.check().unwrap_or(false))
+    fn extra_condition_holds(&mut self) -> Result<bool, String> {
+        match self.success_condition.as_mut() {
+            None => Ok(true),
+            Some(c) => c.check().map_err(|e| e.to_string()),
+        }
     }
 
-    /// Sets the state and model the next [`Executor::compute`] sees, bypassing the driver (for
-    /// benchmarks of the compute path).
+    /// Sets the state and model the next [`Executor::compute_tick`] sees, bypassing the driver
+    /// (for benchmarks of the compute path).
     pub fn set_state(&mut self, state: &RobotState, model: &RobotModel) {
         self.loop_state.state.clone_from(state);
         self.loop_state.model.clone_from(model);
     }
 
-    /// One tick's computation on the current state: observation, tree, feed-forward, control
-    /// law, limits. Public so the benchmark can time it without a driver.
-    pub fn compute_tick(&mut self, time_s: f64) -> Result<JointVector, String> {
-        self.compute(time_s).map(|r| r.tau)
+    /// One tick's computation on the current state: observation, tree, feed-forward, safety
+    /// checks, control law, limits. Public so the benchmark can time it without a driver.
+    /// `Err` once a stop is in progress, with the reason it will end with.
+    pub fn compute_tick(&mut self, time_s: f64) -> Result<JointVector, EndReason> {
+        let r = self.compute(time_s);
+        match (&self.loop_state.stop, r.end) {
+            (_, Some(end)) => Err(end),
+            (Some(s), None) => Err(s.reason.clone()),
+            (None, None) => Ok(r.tau),
+        }
     }
 
-    fn compute(&mut self, time_s: f64) -> Result<TickResult, String> {
+    /// Starts the defined stop (the first reason wins): hold the pose where it tripped, ramp the
+    /// feed-forward from its last value, clamped to the limits, to zero.
+    fn begin_stop(ls: &mut LoopState, reason: EndReason) {
+        if ls.stop.is_some() {
+            return;
+        }
+        let lim = &ls.monitor.limits().feed_forward;
+        let from = Wrench::from_fn(|i, _| {
+            let x = ls.feed_forward[i];
+            if x.is_finite() { x.clamp(-lim[i], lim[i]) } else { 0.0 }
+        });
+        let total = (ls.monitor.limits().stop_ramp_s / ls.period_s).ceil().max(1.0) as u64;
+        ls.stop = Some(Stopping { reason, pose: ls.state.pose, from, done: 0, total });
+    }
+
+    /// The stop's command for this tick.
+    fn stop_command(ls: &mut LoopState) {
+        if let Some(s) = ls.stop.as_ref() {
+            let left = 1.0 - (s.done as f64 / s.total as f64).min(1.0);
+            let mut cmd = Command::hold(s.pose);
+            cmd.stiffness = ls.hold_stiffness;
+            cmd.damping = ls.hold_damping;
+            ls.command = cmd;
+            ls.feed_forward = s.from * left;
+            ls.policy_output = ls.feed_forward;
+        }
+    }
+
+    fn compute(&mut self, time_s: f64) -> TickResult {
         let ls = &mut self.loop_state;
+        ls.virtual_policy.policy_ns = 0;
         // Observation.
         let f_in = internal_wrench(&ls.model, &ls.state.tau_measured);
         let obs = Observation::new(&ls.state.external_wrench, &f_in, &ls.state.twist);
@@ -307,76 +439,114 @@ impl Executor {
             observation: Some(&obs.0),
             hole_position: [hole_position.x, hole_position.y, hole_position.z],
         });
-        // Tree.
-        let ctx = TickContext {
-            time_s,
-            dt_s: ls.period_s,
-            state: &ls.state,
-            observation: &obs,
-            hole: &self.config.hole,
-            depth_m,
-        };
-        let tick = match self.tree.tick(&ctx, &mut ls.command) {
-            Ok(t) => t,
-            Err(d) => {
-                ls.command = Command::hold(ls.state.pose);
-                return Err(d.to_string());
-            }
-        };
-        if tick.wrote_command {
-            ls.hold_pose = None;
-        } else {
-            // Nobody commanded this cycle: hold where the robot is now.
-            let pose = *ls.hold_pose.get_or_insert(ls.state.pose);
-            ls.command = Command::hold(pose);
+        if ls.stop.is_none()
+            && let Err(t) = ls.monitor.check_state(&ls.state, time_s)
+        {
+            Self::begin_stop(ls, trip_reason(t));
         }
-        // Feed-forward.
-        let mut policy_error = None;
-        match ls.command.feed_forward {
-            FeedForward::Wrench(w) => {
-                ls.feed_forward = w;
-                ls.policy_output = w;
-                ls.filter_engaged = false;
-            }
-            FeedForward::Policy => {
-                if !ls.filter_engaged {
-                    // Start the filter where the feed-forward is now, so the switch is smooth.
-                    self.filter.reset(&ls.feed_forward);
-                    ls.filter_engaged = true;
+        let mut tree_status = Status::Running;
+        if ls.stop.is_none() {
+            // Tree.
+            let ctx = TickContext {
+                time_s,
+                dt_s: ls.period_s,
+                state: &ls.state,
+                observation: &obs,
+                hole: &self.config.hole,
+                depth_m,
+            };
+            match self.tree.tick(&ctx, &mut ls.command) {
+                Ok(tick) => {
+                    tree_status = tick.status;
+                    if tick.wrote_command {
+                        ls.hold_pose = None;
+                    } else {
+                        // Nobody commanded this cycle: hold where the robot is now.
+                        let pose = *ls.hold_pose.get_or_insert(ls.state.pose);
+                        ls.command = Command::hold(pose);
+                    }
                 }
-                let input = ls.history.policy_input();
-                let target = if let Some(rt) = ls.realtime_policy.as_mut() {
-                    rt.tick(&input)
-                } else if let Some(p) = self.policy.as_deref_mut() {
-                    ls.virtual_policy.tick(p, time_s, &input)
-                } else {
-                    Err(crate::plugin::PluginError::Failed(
-                        "a primitive asked for the policy, but the task names none".into(),
-                    ))
-                };
-                match target.and_then(|t| {
-                    ls.policy_output = t;
-                    self.filter.step(&t)
-                }) {
-                    Ok(ff) => ls.feed_forward = ff,
-                    Err(e) => policy_error = Some(e),
+                Err(d) => Self::begin_stop(ls, EndReason::Error(d.to_string())),
+            }
+        }
+        if ls.stop.is_none() {
+            // Feed-forward.
+            let source = match ls.command.feed_forward {
+                FeedForward::Wrench(w) => {
+                    ls.feed_forward = w;
+                    ls.policy_output = w;
+                    ls.filter_engaged = false;
+                    Source::Primitive
+                }
+                FeedForward::Policy => {
+                    if !ls.filter_engaged {
+                        // Start the filter where the feed-forward is now, so the switch is smooth.
+                        self.filter.reset(&ls.feed_forward);
+                        ls.filter_engaged = true;
+                    }
+                    let input = ls.history.policy_input();
+                    if ls.realtime_policy.is_none()
+                        && self.worker.is_none()
+                        && let Some(p) = self.policy.take()
+                    {
+                        // Ticks computed without `run_trial` (benchmarks) start the worker here.
+                        self.worker = PolicyWorker::start(p);
+                    }
+                    let target = if let Some(rt) = ls.realtime_policy.as_mut() {
+                        rt.tick(&input, ls.action_age_ticks)
+                    } else if let Some(w) = self.worker.as_mut() {
+                        ls.virtual_policy.tick(w, ls.inference_deadline, time_s, &input)
+                    } else {
+                        Err(PolicyStop::Failed(crate::plugin::PluginError::Failed(
+                            "a primitive asked for the policy, but the task names none".into(),
+                        )))
+                    };
+                    match target {
+                        Err(e) => Self::begin_stop(ls, policy_stop_reason(e, ls.period_s, time_s)),
+                        Ok(t) => {
+                            ls.policy_output = t;
+                            match self.filter.step(&t) {
+                                Ok(ff) => ls.feed_forward = ff,
+                                Err(e) => Self::begin_stop(ls, EndReason::Error(format!("filter: {e}"))),
+                            }
+                        }
+                    }
+                    Source::Filter
+                }
+            };
+            if ls.stop.is_none()
+                && let Err(v) = ls.monitor.check_command(&ls.command, &ls.feed_forward, source, time_s)
+            {
+                Self::begin_stop(ls, EndReason::SafetyStop(v));
+            }
+        }
+        Self::stop_command(ls);
+        // Control law: the whole commanded wrench, checked and clamped in the TCP frame.
+        let r_tcp = ls.state.pose.rotation.to_rotation_matrix();
+        let mut wrench_tcp = Wrench::zeros();
+        for _ in 0..2 {
+            let f_base = cartesian_wrench(&LawInputs {
+                state: &ls.state,
+                model: &ls.model,
+                command: &ls.command,
+                feed_forward: &ls.feed_forward,
+                add_gravity: ls.add_gravity,
+            });
+            wrench_tcp = rotate6(&r_tcp.matrix().transpose(), &f_base);
+            if ls.stop.is_some() {
+                break;
+            }
+            match ls.monitor.check_wrench(&wrench_tcp, time_s) {
+                Ok(()) => break,
+                Err(v) => {
+                    Self::begin_stop(ls, EndReason::SafetyStop(v));
+                    Self::stop_command(ls);
                 }
             }
         }
-        if let Some(e) = policy_error {
-            // Safe refusal: hold the current pose with no feed-forward, then end the trial.
-            ls.command = Command::hold(ls.state.pose);
-            ls.feed_forward = Wrench::zeros();
-            return Err(format!("policy/filter: {e}"));
-        }
-        // Control law and limits.
-        let mut tau = joint_torques(&LawInputs {
-            state: &ls.state,
-            model: &ls.model,
-            command: &ls.command,
-            feed_forward: &ls.feed_forward,
-            add_gravity: ls.add_gravity,
-        });
+        ls.monitor.saturate(&mut wrench_tcp);
+        let f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
+        let mut tau = torques_from_wrench(&ls.model, &f_base, ls.add_gravity);
         ls.limits.apply(&mut tau, &ls.tau_prev);
         ls.tau_prev = tau;
         if self.config.record_trace {
@@ -386,12 +556,20 @@ impl Executor {
                 observation: obs.0,
                 feed_forward: ls.feed_forward.into(),
                 policy_output: ls.policy_output.into(),
-                leaf: self.tree.active_leaf().map_or(-1, |l| l as i32),
-                phase: self.tree.active_phase(),
+                wrench: wrench_tcp.into(),
+                leaf: if ls.stop.is_some() { -1 } else { self.tree.active_leaf().map_or(-1, |l| l as i32) },
+                phase: if ls.stop.is_some() { "stop" } else { self.tree.active_phase() },
                 depth_m,
                 position_m: [p.x, p.y, p.z],
             });
         }
-        Ok(TickResult { tau, tree_status: tick.status })
+        let mut end = None;
+        if let Some(s) = ls.stop.as_mut() {
+            s.done += 1;
+            if s.done >= s.total {
+                end = Some(s.reason.clone());
+            }
+        }
+        TickResult { tau, tree_status, end }
     }
 }

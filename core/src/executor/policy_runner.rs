@@ -8,6 +8,7 @@
 //! - **Real time**: the policy runs on its own thread as fast as it can; the loop publishes the
 //!   latest observation and reads the latest action through lock-free slots.
 
+use super::policy_worker::{CallError, PolicyWorker};
 use super::slot::SeqSlot;
 use crate::observation::PolicyInput;
 use crate::plugin::{PluginError, contain};
@@ -16,7 +17,7 @@ use crate::spatial::Wrench;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::Duration;
 
 /// How long an inference takes in virtual time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,6 +32,23 @@ fn to_wrench(a: &[f32; 6]) -> Wrench {
     Wrench::from_fn(|i, _| a[i] as f64)
 }
 
+/// Why the policy gave no usable action this tick.
+#[derive(Debug)]
+pub enum PolicyStop {
+    /// A call outlived the inference deadline (virtual time) [s waited].
+    Stalled(f64),
+    /// The policy was lost to a stall in an earlier trial.
+    Lost,
+    /// Real time: the latest action is older than the action-age limit [s].
+    Stale(f64),
+    /// The observation handed to the policy was not finite; it was not called.
+    BadInput,
+    /// The policy returned a non-finite action (axis).
+    NonFinite(u8),
+    /// The policy reported an error.
+    Failed(PluginError),
+}
+
 /// The virtual-time runner.
 pub struct VirtualPolicy {
     timing: PolicyTiming,
@@ -38,12 +56,15 @@ pub struct VirtualPolicy {
     latest: Wrench,
     /// Inferences completed.
     pub inferences: u64,
+    /// Wall-clock time spent inside the policy during the current tick [ns] (so overruns count
+    /// only the executor's own work).
+    pub policy_ns: u64,
 }
 
 impl VirtualPolicy {
     /// A runner with the given timing.
     pub fn new(timing: PolicyTiming) -> Self {
-        Self { timing, pending: None, latest: Wrench::zeros(), inferences: 0 }
+        Self { timing, pending: None, latest: Wrench::zeros(), inferences: 0, policy_ns: 0 }
     }
 
     /// New trial: nothing pending, F_df = 0.
@@ -51,16 +72,19 @@ impl VirtualPolicy {
         self.pending = None;
         self.latest = Wrench::zeros();
         self.inferences = 0;
+        self.policy_ns = 0;
     }
 
     /// F_df at `now_s`, starting a new inference on `input` when the last one has been
     /// delivered. A non-finite input is refused: the policy is not called.
     pub fn tick(
         &mut self,
-        policy: &mut dyn Policy,
+        policy: &mut PolicyWorker,
+        deadline: Duration,
         now_s: f64,
         input: &PolicyInput,
-    ) -> Result<Wrench, PluginError> {
+    ) -> Result<Wrench, PolicyStop> {
+        self.policy_ns = 0;
         if let Some((due, a)) = self.pending
             && now_s + 1e-9 >= due
         {
@@ -69,17 +93,19 @@ impl VirtualPolicy {
         }
         if self.pending.is_none() {
             if input.iter().any(|x| !x.is_finite()) {
-                return Err(PluginError::Failed(
-                    "observation is not finite; the policy was not called".into(),
-                ));
+                return Err(PolicyStop::BadInput);
             }
-            let t0 = Instant::now();
-            let a = contain(|| policy.act(input))?;
-            if a.iter().any(|x| !x.is_finite()) {
-                return Err(PluginError::Failed(format!("policy returned a non-finite action {a:?}")));
+            let (a, took) = policy.act(input, deadline).map_err(|e| match e {
+                CallError::Stalled(d) => PolicyStop::Stalled(d.as_secs_f64()),
+                CallError::Lost => PolicyStop::Lost,
+                CallError::Failed(e) => PolicyStop::Failed(e),
+            })?;
+            self.policy_ns = took.as_nanos() as u64;
+            if let Some(axis) = a.iter().position(|x| !x.is_finite()) {
+                return Err(PolicyStop::NonFinite(axis as u8));
             }
             let latency = match self.timing {
-                PolicyTiming::Measured => t0.elapsed().as_secs_f64(),
+                PolicyTiming::Measured => took.as_secs_f64(),
                 PolicyTiming::RateHz(hz) => 1.0 / hz,
             };
             self.inferences += 1;
@@ -98,6 +124,8 @@ pub struct RealtimePolicy {
     error: Arc<Mutex<Option<PluginError>>>,
     handle: Option<JoinHandle<Box<dyn Policy>>>,
     latest: Wrench,
+    version: u64,
+    age_ticks: u64,
 }
 
 impl RealtimePolicy {
@@ -125,16 +153,9 @@ impl RealtimePolicy {
                         continue;
                     }
                     match contain(|| policy.act(&obs)) {
-                        Ok(a) if a.iter().all(|x| x.is_finite()) => o.write(&a),
-                        Ok(a) => {
-                            if let Ok(mut g) = e.lock() {
-                                *g = Some(PluginError::Failed(format!(
-                                    "policy returned a non-finite action {a:?}"
-                                )));
-                            }
-                            f.store(true, Ordering::Release);
-                            break;
-                        }
+                        // A non-finite action is handed on as it is: the executor's checks
+                        // see it and stop the trial.
+                        Ok(a) => o.write(&a),
                         Err(err) => {
                             if let Ok(mut g) = e.lock() {
                                 *g = Some(err);
@@ -147,30 +168,50 @@ impl RealtimePolicy {
                 policy
             })
             .ok();
-        Self { input, output, stop, failed, error, handle, latest: Wrench::zeros() }
+        Self { input, output, stop, failed, error, handle, latest: Wrench::zeros(), version: 0, age_ticks: 0 }
     }
 
     /// Publishes the observation and returns the latest F_df (zero before the first action).
-    pub fn tick(&mut self, input: &PolicyInput) -> Result<Wrench, PluginError> {
+    /// An action older than `max_age_ticks` control ticks (counted from the first call, so a
+    /// policy that never answers trips too) stops the trial.
+    pub fn tick(&mut self, input: &PolicyInput, max_age_ticks: u64) -> Result<Wrench, PolicyStop> {
         if self.handle.is_none() {
-            return Err(PluginError::Failed("the policy thread could not be started".into()));
+            return Err(PolicyStop::Failed(PluginError::Failed("the policy thread could not be started".into())));
         }
         if self.failed.load(Ordering::Acquire) {
             let e = self.error.try_lock().ok().and_then(|g| g.clone());
-            return Err(e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into())));
+            return Err(PolicyStop::Failed(e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into()))));
         }
         self.input.write(input);
-        if let Some((a, n)) = self.output.read()
-            && n > 0
-        {
-            self.latest = to_wrench(&a);
+        match self.output.read() {
+            Some((a, n)) if n > 0 && n != self.version => {
+                self.latest = to_wrench(&a);
+                self.version = n;
+                self.age_ticks = 0;
+            }
+            _ => self.age_ticks += 1,
+        }
+        if let Some(axis) = self.latest.iter().position(|x| !x.is_finite()) {
+            return Err(PolicyStop::NonFinite(axis as u8));
+        }
+        if self.age_ticks > max_age_ticks {
+            return Err(PolicyStop::Stale(self.age_ticks as f64));
         }
         Ok(self.latest)
     }
 
-    /// Stops the thread and gives the policy back.
+    /// Stops the thread and gives the policy back; `None` when it does not stop within 2 s
+    /// (a policy stuck inside `act` is left behind rather than hang the caller).
     pub fn stop(mut self) -> Option<Box<dyn Policy>> {
         self.stop.store(true, Ordering::Relaxed);
-        self.handle.take().and_then(|h| h.join().ok())
+        let h = self.handle.take()?;
+        let t0 = std::time::Instant::now();
+        while !h.is_finished() {
+            if t0.elapsed() > Duration::from_secs(2) {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        h.join().ok()
     }
 }

@@ -13,7 +13,10 @@ pub struct TraceRow {
     pub feed_forward: [f64; 6],
     /// The policy's latest raw output F_df when a policy is the source, else F_ff.
     pub policy_output: [f64; 6],
-    /// Leaf index of the primitive that wrote the command (-1: the executor held).
+    /// The whole commanded Cartesian wrench F_cmd as sent (feed-forward + spring + damper +
+    /// inertia, after the safety clamp), TCP frame [N, Nm].
+    pub wrench: [f64; 6],
+    /// Leaf index of the primitive that wrote the command (-1: the executor held or stopped).
     pub leaf: i32,
     /// Sub-phase the primitive reported (`""`: none, see [`crate::primitive::Primitive::phase`]).
     pub phase: &'static str,

@@ -6,6 +6,7 @@
 
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 
 /// The type of a parameter.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -207,15 +208,40 @@ pub enum ParamValue {
 }
 
 /// A full set of parameters, defaults filled in, already checked against the specs.
-#[derive(Clone, Debug, Default, Serialize)]
+///
+/// A getter asked for a name that is not there (a plugin reading a parameter it did not declare)
+/// returns a neutral value and records the name; the framework checks the record right after the
+/// plugin is built ([`crate::plugin::create_checked`]) and refuses the plugin with the names.
+#[derive(Debug, Default, Serialize)]
 pub struct Params {
     values: BTreeMap<String, ParamValue>,
+    #[serde(skip)]
+    misses: Mutex<Vec<String>>,
+}
+
+impl Clone for Params {
+    fn clone(&self) -> Self {
+        Self { values: self.values.clone(), misses: Mutex::default() }
+    }
 }
 
 impl Params {
     /// Parameters from already-validated values.
     pub fn from_map(values: BTreeMap<String, ParamValue>) -> Self {
-        Self { values }
+        Self { values, misses: Mutex::default() }
+    }
+
+    fn miss(&self, name: &str) {
+        if let Ok(mut m) = self.misses.lock()
+            && !m.iter().any(|x| x == name)
+        {
+            m.push(name.to_string());
+        }
+    }
+
+    /// Names read since the last call that were missing or of another type (and clears them).
+    pub fn take_undeclared_reads(&self) -> Vec<String> {
+        self.misses.lock().map(|mut m| std::mem::take(&mut *m)).unwrap_or_default()
     }
 
     /// Fills in every default of `specs` (the parameters a user left out).
@@ -253,23 +279,29 @@ impl Params {
         self.values.iter()
     }
 
-    /// A scalar (integers convert). Panics never: a missing or mistyped value yields `NaN`,
-    /// which only happens when a plugin reads a name it did not declare.
+    /// A scalar (integers convert). Panics never: a missing or mistyped value yields `NaN` and
+    /// is recorded (see [`Params`]).
     pub fn scalar(&self, name: &str) -> f64 {
         match self.values.get(name) {
             Some(ParamValue::Scalar(x)) => *x,
             Some(ParamValue::Integer(i)) => *i as f64,
-            _ => f64::NAN,
+            _ => {
+                self.miss(name);
+                f64::NAN
+            }
         }
     }
 
     /// A vector of exactly `N` values (missing entries are `NaN`, see [`Params::scalar`]).
     pub fn vector<const N: usize>(&self, name: &str) -> [f64; N] {
         let mut out = [f64::NAN; N];
-        if let Some(ParamValue::Vector(v)) = self.values.get(name) {
-            for (o, x) in out.iter_mut().zip(v) {
-                *o = *x;
+        match self.values.get(name) {
+            Some(ParamValue::Vector(v)) if v.len() == N => {
+                for (o, x) in out.iter_mut().zip(v) {
+                    *o = *x;
+                }
             }
+            _ => self.miss(name),
         }
         out
     }
@@ -279,20 +311,32 @@ impl Params {
         match self.values.get(name) {
             Some(ParamValue::Integer(i)) => *i,
             Some(ParamValue::Scalar(x)) => *x as i64,
-            _ => 0,
+            _ => {
+                self.miss(name);
+                0
+            }
         }
     }
 
     /// A boolean (false when absent).
     pub fn flag(&self, name: &str) -> bool {
-        matches!(self.values.get(name), Some(ParamValue::Bool(true)))
+        match self.values.get(name) {
+            Some(ParamValue::Bool(b)) => *b,
+            _ => {
+                self.miss(name);
+                false
+            }
+        }
     }
 
     /// A string (empty when absent).
     pub fn text(&self, name: &str) -> &str {
         match self.values.get(name) {
             Some(ParamValue::Text(t)) => t,
-            _ => "",
+            _ => {
+                self.miss(name);
+                ""
+            }
         }
     }
 
@@ -304,3 +348,24 @@ impl Params {
 
 mod yaml;
 pub use yaml::{ExprContext, params_from_yaml};
+
+#[cfg(test)]
+mod undeclared_tests {
+    use super::*;
+    use crate::plugin::{PluginError, create_checked};
+
+    #[test]
+    fn a_plugin_reading_an_undeclared_parameter_is_refused_with_its_name() {
+        let specs = [ParamSpec::scalar("force_n", "N", 8.0, 0.0, 100.0, "push")];
+        let p = Params::defaults(&specs);
+        let ok = create_checked(&p, || Ok(p.scalar("force_n")));
+        assert_eq!(ok.ok(), Some(8.0));
+        let bad = create_checked(&p, || Ok(p.scalar("forse_n") + p.vector::<3>("force_n")[0]));
+        match bad {
+            Err(PluginError::Failed(m)) => {
+                assert!(m.contains("forse_n") && m.contains("force_n"), "{m}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -43,6 +43,25 @@ pub enum PluginError {
     },
 }
 
+/// Builds a plugin with [`contain`], then refuses it if it read parameters it did not declare
+/// (a plugin bug that would otherwise run on NaN, 0 or "").
+pub fn create_checked<T>(
+    params: &crate::params::Params,
+    f: impl FnOnce() -> Result<T, PluginError>,
+) -> Result<T, PluginError> {
+    let _ = params.take_undeclared_reads();
+    let built = contain(f)?;
+    let missed = params.take_undeclared_reads();
+    if missed.is_empty() {
+        Ok(built)
+    } else {
+        Err(PluginError::Failed(format!(
+            "read parameters it does not declare (or of another type): {}; this is a bug in the plugin",
+            missed.join(", ")
+        )))
+    }
+}
+
 /// Runs `f`, turning a panic into [`PluginError::Panicked`]: how built-in plugins are contained.
 pub fn contain<T>(f: impl FnOnce() -> Result<T, PluginError>) -> Result<T, PluginError> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {

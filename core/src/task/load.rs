@@ -6,7 +6,7 @@ use crate::diag::{Diagnostic, Diagnostics, SourceMap, file_error, yaml_error};
 use crate::driver::DriverContext;
 use crate::executor::{Executor, ExecutorConfig, PolicyTiming};
 use crate::params::{ExprContext, Params, params_from_yaml};
-use crate::plugin::{PluginKind, Registry, contain};
+use crate::plugin::{PluginKind, Registry, create_checked};
 use crate::script::{Condition, ScriptEngine, ScriptLimits, ScriptOrigin, Signals};
 use crate::spatial::Pose;
 use crate::tree::load::relative;
@@ -164,6 +164,15 @@ pub fn load_task(
         );
     }
 
+    for problem in spec.safety.problems() {
+        diags.push(map.error(&format!("safety.{}", problem.field), problem.message));
+    }
+    for (i, f) in spec.faults.iter().enumerate() {
+        if let Some(m) = f.problem() {
+            diags.push(map.error(&format!("faults[{i}]"), format!("faults[{i}]: {m}")));
+        }
+    }
+
     let engine = ScriptEngine::new(Arc::new(Signals::default()), ScriptLimits::default());
     let expr = ExprContext { engine: &engine, vars: Some(&spec.vars) };
     let mut plugin_params =
@@ -273,19 +282,19 @@ impl LoadedTask {
         let driver_factory = registry
             .driver(&self.spec.driver.plugin)
             .ok_or_else(|| at("driver.plugin", "unknown driver".into()))?;
-        let driver = contain(|| driver_factory.create(&self.driver_params, &ctx))
+        let driver = create_checked(&self.driver_params, || driver_factory.create(&self.driver_params, &ctx))
             .map_err(|e| at("driver", format!("driver `{}`: {e}", self.spec.driver.plugin)))?;
         let filter_factory = registry
             .filter(&self.spec.filter.plugin)
             .ok_or_else(|| at("filter.plugin", "unknown filter".into()))?;
-        let filter = contain(|| filter_factory.create(&self.filter_params))
+        let filter = create_checked(&self.filter_params, || filter_factory.create(&self.filter_params))
             .map_err(|e| at("filter", format!("filter `{}`: {e}", self.spec.filter.plugin)))?;
         let (policy, timing) = match (&self.spec.policy, &self.policy_params) {
             (Some(p), Some(params)) => {
                 let f = registry
                     .policy(&p.backend)
                     .ok_or_else(|| at("policy.backend", "unknown policy".into()))?;
-                let pol = contain(|| f.create(params))
+                let pol = create_checked(params, || f.create(params))
                     .map_err(|e| at("policy", format!("policy `{}`: {e}", p.backend)))?;
                 (Some(pol), p.rate_hz.map_or(PolicyTiming::Measured, PolicyTiming::RateHz))
             }
@@ -305,7 +314,10 @@ impl LoadedTask {
             policy_timing: timing,
             record_trace,
             budget_ns: 1_000_000,
+            safety: self.spec.safety.clone(),
         };
+        use crate::safety::inject::{Plugins, inject};
+        let Plugins { driver, filter, policy } = inject(&self.spec.faults, Plugins { driver, filter, policy });
         Ok(Executor::new(driver, tree, filter, policy, success_condition, signals, config))
     }
 }

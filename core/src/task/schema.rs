@@ -49,6 +49,51 @@ pub const TASK_SCHEMA: &[SchemaRow] = &[
     ("record.out", "path", "-", "folder for trace CSVs"),
     ("vars", "mapping name -> number", "{}", "constants for `= expr` parameters"),
     ("plugins", "list of paths", "[]", "external plugin libraries to load"),
+    (
+        "safety.feed_forward",
+        "6 numbers N, Nm",
+        "[60, 60, 60, 15, 15, 15]",
+        "|F_ff| limit per axis (TCP frame), after the filter; beyond it the task stops",
+    ),
+    (
+        "safety.wrench",
+        "6 numbers N, Nm",
+        "[80, 80, 80, 20, 20, 20]",
+        "|F_cmd| limit per axis: the whole commanded wrench (F_ff + spring + damper), clamped and stopping",
+    ),
+    (
+        "safety.stiffness",
+        "6 numbers N/m, Nm/rad",
+        "[5000 x3, 500 x3]",
+        "largest stiffness a command may ask for (negative is refused too)",
+    ),
+    (
+        "safety.damping",
+        "6 numbers Ns/m, Nms/rad",
+        "[500 x3, 50 x3]",
+        "largest damping a command may ask for",
+    ),
+    ("safety.tcp_speed_m_s", "number m/s", "0.5", "measured TCP speed limit"),
+    ("safety.tcp_angular_speed_rad_s", "number rad/s", "1.5", "measured TCP angular speed limit"),
+    ("safety.workspace_m", "number m", "0.3", "half-size of the box around the nominal hole the TCP must stay in"),
+    ("safety.contact_force_n", "number N", "100", "contact reflex: measured external force that stops the task"),
+    ("safety.contact_torque_nm", "number Nm", "10", "contact reflex: measured external torque that stops the task"),
+    ("safety.stop_ramp_s", "number s", "0.05", "a stop ramps the feed-forward to zero over this time, holding the pose"),
+    ("safety.hold_stiffness", "6 numbers N/m, Nm/rad", "[1000 x3, 60 x3]", "stiffness of the hold during a stop"),
+    (
+        "safety.inference_deadline_s",
+        "number s",
+        "10",
+        "virtual time: wall-clock deadline of one policy call; past it the trial ends as a fault",
+    ),
+    ("safety.action_age_s", "number s", "0.2", "real time: the policy's latest action may be at most this old"),
+    ("safety.overruns_in_a_row", "integer", "10", "real time: this many 1 ms overruns in a row stop the task"),
+    (
+        "faults",
+        "list of {kind, at_s, duration_s, wrench, factor}",
+        "[]",
+        "fault injection for testing: policy_nan, policy_stall, policy_slow, ft_spike, driver_error, filter_nan",
+    ),
 ];
 
 /// Tree node types.
@@ -118,7 +163,8 @@ mod tests {
     #[test]
     fn task_schema_lists_exactly_the_fields_serde_knows() {
         let text = "driver: {plugin: x}\nhole: {position_m: [0, 0, 0]}\ntree: t.yaml\nsuccess: {depth_m: 0.01, condition: 'true'}\n\
-                    policy: {backend: b, rate_hz: 1.0}\nobject: o.yaml\nrecord: {out: o}\nname: n\ndescription: d\n";
+                    policy: {backend: b, rate_hz: 1.0}\nobject: o.yaml\nrecord: {out: o}\nname: n\ndescription: d\n\
+                    safety: {tcp_speed_m_s: 0.4}\nfaults: [{kind: filter_nan}]\n";
         let spec: TaskSpec = serde_yaml::from_str(text).expect("sample task parses");
         let value = serde_yaml::to_value(&spec).expect("serialises");
         let mut found = BTreeSet::new();

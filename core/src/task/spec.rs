@@ -1,6 +1,8 @@
 //! The YAML form of a task: which driver, object, hole, tree, policy and filter; when it
 //! succeeds; how long it may take; what to record.
 
+use crate::safety::SafetyLimits;
+use crate::safety::inject::FaultSpec;
 use crate::success::SuccessSpec;
 use serde::{Deserialize, Serialize};
 use serde_yaml::Mapping;
@@ -51,6 +53,16 @@ pub struct TaskSpec {
     /// External plugin libraries to load, relative to the task file.
     #[serde(default)]
     pub plugins: Vec<String>,
+    /// Cartesian limits, reflexes and watchdogs (defaults: [`SafetyLimits::default`]).
+    #[serde(default, skip_serializing_if = "is_default_safety")]
+    pub safety: SafetyLimits,
+    /// Faults to inject, for testing the safety layer.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultSpec>,
+}
+
+fn is_default_safety(s: &SafetyLimits) -> bool {
+    *s == SafetyLimits::default()
 }
 
 /// A plugin and its parameters.

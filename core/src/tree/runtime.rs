@@ -17,7 +17,7 @@ use super::load::{NodeKind, TreeDef};
 use super::spec::ParallelPolicy;
 use crate::command::Command;
 use crate::diag::{Diagnostic, Diagnostics};
-use crate::plugin::{PluginKind, Registry, contain};
+use crate::plugin::{PluginKind, Registry, contain, create_checked};
 use crate::primitive::{Primitive, Status, TickContext};
 use crate::script::{Condition, ScriptEngine, ScriptPrimitive, ScriptPrimitiveSpec};
 use bonsai_bt::{ActionArgs, BT, Behavior, Event, UpdateArgs};
@@ -164,7 +164,7 @@ impl Builder<'_> {
                     .primitive(primitive)
                     .ok_or_else(|| format!("unknown primitive `{primitive}`"))
                     .and_then(|f| {
-                        contain(|| f.create(params)).map_err(|e| format!("primitive `{primitive}`: {e}"))
+                        create_checked(params, || f.create(params)).map_err(|e| format!("primitive `{primitive}`: {e}"))
                     });
                 match made {
                     Ok(p) => {
