@@ -131,7 +131,60 @@ pub fn yaml_error(file: &Path, err: &serde_yaml::Error) -> Diagnostic {
     if let Some(i) = msg.find(" at line ") {
         msg.truncate(i);
     }
-    Diagnostic { file: file.to_path_buf(), line, col, message: msg }
+    Diagnostic { file: file.to_path_buf(), line, col, message: redact_contents(&msg) }
+}
+
+/// Longest quoted value an error message may repeat [characters].
+const MAX_QUOTED_CHARS: usize = 32;
+
+/// Drops long quoted values from a parser's message. serde_yaml quotes the offending value
+/// (`invalid type: string "..."`); for a file that is not YAML at all (a `subtree:` naming some
+/// other file) that value is the whole file, which an error must not print. Values of up to
+/// 32 characters, the usual mistyped field or number, are kept.
+pub fn redact_contents(msg: &str) -> String {
+    let mut out = String::with_capacity(msg.len().min(256));
+    let mut rest = msg;
+    while let Some(start) = rest.find(['"', '`']) {
+        let quote = rest.as_bytes()[start] as char;
+        out.push_str(&rest[..start]);
+        let body = &rest[start + 1..];
+        // The closing quote, skipping backslash escapes.
+        let mut end = None;
+        let mut escaped = false;
+        for (i, c) in body.char_indices() {
+            match c {
+                '\\' if !escaped => escaped = true,
+                c if c == quote && !escaped => {
+                    end = Some(i);
+                    break;
+                }
+                _ => escaped = false,
+            }
+        }
+        let Some(end) = end else {
+            // Unbalanced: keep what is short, drop the rest.
+            let n = body.chars().count();
+            if n > MAX_QUOTED_CHARS {
+                out.push_str(&format!("(a value of {n} characters)"));
+            } else {
+                out.push(quote);
+                out.push_str(body);
+            }
+            return out;
+        };
+        let value = &body[..end];
+        let n = value.chars().count();
+        if n > MAX_QUOTED_CHARS {
+            out.push_str(&format!("(a value of {n} characters, not shown)"));
+        } else {
+            out.push(quote);
+            out.push_str(value);
+            out.push(quote);
+        }
+        rest = &body[end + 1..];
+    }
+    out.push_str(rest);
+    out
 }
 
 enum Frame {
@@ -233,5 +286,19 @@ mod tests {
         let d = err.map(|e| yaml_error(Path::new("f.yaml"), &e));
         let d = d.map(|d| (d.line, d.col));
         assert_eq!(d, Some((2, 1)));
+    }
+
+    #[test]
+    fn long_quoted_values_are_not_repeated() {
+        let secret = "root:x:0:0:root:/root:/bin/bash daemon:x:1:1:daemon:/usr/sbin";
+        let err = serde_yaml::from_str::<std::collections::BTreeMap<String, f64>>(secret).err();
+        let d = err.map(|e| yaml_error(Path::new("f.yaml"), &e).message).unwrap_or_default();
+        assert!(!d.contains("root:x"), "{d}");
+        assert!(d.contains("(a value of 61 characters, not shown)"), "{d}");
+        assert_eq!(
+            redact_contents("invalid type: string \"abc\", expected f64"),
+            "invalid type: string \"abc\", expected f64"
+        );
+        assert_eq!(redact_contents("unknown field `zz`, expected `a`"), "unknown field `zz`, expected `a`");
     }
 }

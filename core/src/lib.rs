@@ -20,6 +20,7 @@ pub use nalgebra;
 pub mod control_law;
 pub mod diag;
 pub mod executor;
+pub mod files;
 pub mod script;
 pub mod success;
 pub mod task;

@@ -48,7 +48,7 @@ impl ScriptPrimitive {
     /// Reads and compiles the script; checks that it defines `tick`.
     pub fn load(engine: &ScriptEngine, spec: ScriptPrimitiveSpec<'_>) -> Result<Self, ScriptError> {
         let origin = ScriptOrigin::file(spec.file);
-        let text = std::fs::read_to_string(spec.file)
+        let text = crate::files::read_text(spec.file)
             .map_err(|e| origin.error(rhai::Position::NONE, format!("cannot read script: {e}")))?;
         let ast = engine.engine().compile(&text).map_err(|e| origin.error(e.position(), e.0.to_string()))?;
         let has = |name: &str| {

@@ -83,12 +83,26 @@ pub struct TreeDef {
     pub files: Vec<PathBuf>,
 }
 
+/// Deepest nesting of subtree files (the root file is level 0).
+pub const MAX_SUBTREE_DEPTH: usize = 32;
+
+/// Most nodes of a tree with its subtrees inlined.
+pub const MAX_TREE_NODES: usize = 10_000;
+
+/// Deepest nesting of nodes (the root is depth 1), subtrees inlined. Building, ticking and
+/// drawing a tree recurse once per level: this keeps them far from a worker thread's stack limit.
+pub const MAX_TREE_DEPTH: usize = 256;
+
 struct Loader<'a> {
     registry: &'a Registry,
     expr: ExprContext<'a>,
     stack: Vec<PathBuf>,
     def: TreeDef,
     diags: Diagnostics,
+    /// Nesting of the node being read.
+    depth: usize,
+    /// Set once a limit was passed: nothing more is read.
+    aborted: bool,
 }
 
 /// Loads and checks a tree file. `expr.vars` holds the task's variables (`None` when the file is
@@ -100,6 +114,8 @@ pub fn load_tree(path: &Path, registry: &Registry, expr: &ExprContext<'_>) -> Re
         stack: Vec::new(),
         def: TreeDef::default(),
         diags: Diagnostics::default(),
+        depth: 0,
+        aborted: false,
     };
     match l.file(path, None) {
         Some((name, root)) => {
@@ -123,13 +139,20 @@ impl Loader<'_> {
             }
             None
         };
-        let text = match std::fs::read_to_string(path) {
+        let text = match crate::files::read_text(path) {
             Ok(t) => t,
             Err(e) => return fail(self, format!("cannot read tree file {}: {e}", path.display())),
         };
         let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
         if self.stack.contains(&canon) {
             return fail(self, format!("subtree {} includes itself", path.display()));
+        }
+        if self.stack.len() > MAX_SUBTREE_DEPTH {
+            self.aborted = true;
+            return fail(
+                self,
+                format!("subtree {}: subtrees nest more than {MAX_SUBTREE_DEPTH} files deep", path.display()),
+            );
         }
         let file: TreeFile = match serde_yaml::from_str(&text) {
             Ok(f) => f,
@@ -150,6 +173,16 @@ impl Loader<'_> {
     }
 
     fn push(&mut self, kind: NodeKind, label: String, map: &Arc<SourceMap>, path: &str) -> usize {
+        if self.def.nodes.len() == MAX_TREE_NODES && !self.aborted {
+            self.aborted = true;
+            self.diags.push(map.error(
+                path,
+                format!(
+                    "the tree has more than {MAX_TREE_NODES} nodes with its subtrees inlined \
+                     (a subtree included several times at each level multiplies)"
+                ),
+            ));
+        }
         self.def.nodes.push(NodeDef {
             kind,
             children: Vec::new(),
@@ -213,6 +246,24 @@ impl Loader<'_> {
     }
 
     fn node(&mut self, n: &TreeNode, map: &Arc<SourceMap>, path: &str) -> Option<usize> {
+        if self.aborted {
+            return None;
+        }
+        if self.depth >= MAX_TREE_DEPTH {
+            self.aborted = true;
+            self.diags.push(map.error(
+                path,
+                format!("the tree nests more than {MAX_TREE_DEPTH} nodes deep with its subtrees inlined"),
+            ));
+            return None;
+        }
+        self.depth += 1;
+        let id = self.node_inner(n, map, path);
+        self.depth -= 1;
+        if self.aborted { None } else { id }
+    }
+
+    fn node_inner(&mut self, n: &TreeNode, map: &Arc<SourceMap>, path: &str) -> Option<usize> {
         match n {
             TreeNode::Sequence(c) => self.composite(NodeKind::Sequence, c, map, path, "sequence"),
             TreeNode::Fallback(c) => self.composite(NodeKind::Fallback, c, map, path, "fallback"),
@@ -331,8 +382,13 @@ impl Loader<'_> {
             TreeNode::Script(s) => {
                 let p = format!("{path}.script.file");
                 let file = relative(map.file(), &s.file);
-                if !file.is_file() {
-                    self.diags.push(map.error(&p, format!("script file {} not found", file.display())));
+                if let Err(e) = crate::files::check_regular(&file, crate::files::TEXT_FILE_MAX_BYTES) {
+                    let msg = if e.not_found {
+                        format!("script file {} not found", file.display())
+                    } else {
+                        format!("script file {}: {e}", file.display())
+                    };
+                    self.diags.push(map.error(&p, msg));
                     return None;
                 }
                 let mut params = rhai::Map::new();

@@ -271,3 +271,92 @@ fn reset_starts_over() {
     assert_eq!(h.run_until_done(10), (Status::Success, 1));
     assert_eq!(h.log(), ["a start", "a tick", "a start", "a tick"]);
 }
+
+/// Writes `files` (name, text) into a fresh folder and loads the first.
+fn load_files(files: &[(String, String)]) -> Result<crate::tree::TreeDef, crate::diag::Diagnostics> {
+    let log: Log = Arc::default();
+    let mut registry = Registry::new();
+    registry.add_primitive(Arc::new(ProbeFactory(log)), PluginSource::BuiltIn);
+    let dir = std::env::temp_dir().join(format!(
+        "tacdiff-tree-limits-{}-{}",
+        std::process::id(),
+        rand::random::<u64>()
+    ));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    for (name, text) in files {
+        std::fs::write(dir.join(name), text).expect("write tree");
+    }
+    let engine = ScriptEngine::new(Arc::new(Signals::default()), ScriptLimits::default());
+    let r = load_tree(&dir.join(&files[0].0), &registry, &ExprContext { engine: &engine, vars: None });
+    let _ = std::fs::remove_dir_all(&dir);
+    r
+}
+
+/// A chain of `n` files, each including the next (`twice`: two times) and the last an action.
+fn chain(n: usize, twice: bool) -> Vec<(String, String)> {
+    (0..n)
+        .map(|i| {
+            let text = if i + 1 == n {
+                "root:\n  action: {primitive: probe}\n".to_string()
+            } else if twice {
+                format!(
+                    "root:\n  sequence:\n    - subtree: t{}.yaml\n    - subtree: t{}.yaml\n",
+                    i + 1,
+                    i + 1
+                )
+            } else {
+                format!("root:\n  sequence:\n    - subtree: t{}.yaml\n", i + 1)
+            };
+            (format!("t{i}.yaml"), text)
+        })
+        .collect()
+}
+
+#[test]
+fn subtrees_nest_at_most_32_files_deep() {
+    // The root file and 32 levels of subtrees load.
+    let def = load_files(&chain(33, false)).expect("33 files load");
+    assert_eq!(def.files.len(), 33);
+    // A chain of 1000 files (which overflowed the stack) stops at level 33 with an error.
+    let e = load_files(&chain(1000, false)).err().map(|d| d.to_string()).unwrap_or_default();
+    assert!(e.contains("t32.yaml:3:7: subtree"), "{e}");
+    assert!(e.contains("t33.yaml: subtrees nest more than 32 files deep"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+}
+
+#[test]
+fn an_exponential_tree_stops_at_10000_nodes() {
+    // 2^30 leaves if expanded: refused once 10,000 nodes were read, quickly and in little memory.
+    let started = std::time::Instant::now();
+    let e = load_files(&chain(31, true)).err().map(|d| d.to_string()).unwrap_or_default();
+    assert!(e.contains("the tree has more than 10000 nodes with its subtrees inlined"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
+    assert!(started.elapsed().as_secs() < 60);
+    // 12 files: 2047 sequences and 2048 actions, 4095 nodes: fine.
+    assert!(load_files(&chain(12, true)).is_ok());
+}
+
+#[test]
+fn nodes_nest_at_most_256_deep() {
+    // 30 files of 10 nested inverts each, the last ending in an action: 301 levels.
+    let files: Vec<(String, String)> = (0..30)
+        .map(|i| {
+            let inner = if i == 29 {
+                "action: {primitive: probe}".to_string()
+            } else {
+                format!("subtree: t{}.yaml", i + 1)
+            };
+            let mut text = String::from("root:\n");
+            let mut indent = String::from("  ");
+            for _ in 0..10 {
+                text.push_str(&format!("{indent}invert:\n"));
+                indent.push_str("  ");
+            }
+            text.push_str(&format!("{indent}{inner}\n"));
+            (format!("t{i}.yaml"), text)
+        })
+        .collect();
+    let e = load_files(&files).err().map(|d| d.to_string()).unwrap_or_default();
+    assert!(e.contains("the tree nests more than 256 nodes deep"), "{e}");
+    assert!(load_files(&files[20..]).is_ok());
+}
