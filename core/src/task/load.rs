@@ -108,14 +108,22 @@ fn finite_positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
 
+/// Longest trial a task may ask for [s]: ten minutes of robot time (a trace of it is about
+/// 600,000 rows).
+pub const MAX_TIME_LIMIT_S: f64 = 600.0;
+
+/// Deepest insertion a task may require for success [m].
+pub const MAX_SUCCESS_DEPTH_M: f64 = 0.5;
+
 /// Reads and checks a task. External plugin libraries it lists are loaded into `registry`.
 pub fn load_task(
     path: &Path,
     overrides: &[Override],
     registry: &mut Registry,
 ) -> Result<LoadedTask, Diagnostics> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| file_error(path, format!("cannot read task file: {e}")))?;
+    let text = crate::files::read_text(path).map_err(|e| {
+        file_error(path, if e.not_found { e.message } else { format!("cannot read task file: {e}") })
+    })?;
     let mut spec: TaskSpec = serde_yaml::from_str(&text).map_err(|e| yaml_error(path, &e))?;
     if !overrides.is_empty() {
         // Start from the parsed task, defaults filled in, so `--set filter.params.alpha=0.5` works
@@ -143,9 +151,21 @@ pub fn load_task(
             "time_limit_s",
             format!("time_limit_s must be a positive number of seconds, got {}", spec.time_limit_s),
         ));
+    } else if spec.time_limit_s > MAX_TIME_LIMIT_S {
+        diags.push(map.error(
+            "time_limit_s",
+            format!(
+                "time_limit_s must be at most {MAX_TIME_LIMIT_S} s (ten minutes), got {}",
+                spec.time_limit_s
+            ),
+        ));
     }
-    if !spec.success.depth_m.is_finite() {
-        diags.push(map.error("success.depth_m", "success.depth_m must be a finite depth in metres"));
+    let depth = spec.success.depth_m;
+    if !(depth.is_finite() && depth > 0.0 && depth <= MAX_SUCCESS_DEPTH_M) {
+        diags.push(map.error(
+            "success.depth_m",
+            format!("success.depth_m must be a depth in metres in (0, {MAX_SUCCESS_DEPTH_M}], got {depth:?}"),
+        ));
     }
     if spec.success.tolerance.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
         diags.push(map.error(
@@ -199,9 +219,14 @@ pub fn load_task(
 
     let object_file = spec.object.as_ref().map(|o| relative(path, o));
     if let Some(o) = &object_file
-        && !o.is_file()
+        && let Err(e) = crate::files::check_regular(o, crate::files::TEXT_FILE_MAX_BYTES)
     {
-        diags.push(map.error("object", format!("object file {} not found", o.display())));
+        let msg = if e.not_found {
+            format!("object file {} not found", o.display())
+        } else {
+            format!("object file {}: {e}", o.display())
+        };
+        diags.push(map.error("object", msg));
     }
     let success_origin = spec.success.condition.as_ref().and_then(|src| {
         let (line, col) = map.position("success.condition");
@@ -216,7 +241,8 @@ pub fn load_task(
     });
 
     let tree_file = relative(path, &spec.tree);
-    let tree = if tree_file.is_file() {
+    let tree_check = crate::files::check_regular(&tree_file, crate::files::TEXT_FILE_MAX_BYTES);
+    let tree = if tree_check.is_ok() {
         match load_tree(&tree_file, registry, &expr) {
             Ok(def) => {
                 // Instantiate once so that primitive-level checks run now, not mid-trial.
@@ -231,7 +257,11 @@ pub fn load_task(
             }
         }
     } else {
-        diags.push(map.error("tree", format!("tree file {} not found", tree_file.display())));
+        let msg = match tree_check {
+            Err(e) if !e.not_found => format!("tree file {}: {e}", tree_file.display()),
+            _ => format!("tree file {} not found", tree_file.display()),
+        };
+        diags.push(map.error("tree", msg));
         None
     };
     diags.into_result()?;
@@ -262,7 +292,7 @@ impl LoadedTask {
     /// Builds an executor with fresh plugin instances (one per parallel worker).
     pub fn build_executor(&self, registry: &Registry, record_trace: bool) -> Result<Executor, Diagnostics> {
         let at = |key: &str, msg: String| -> Diagnostics {
-            let text = std::fs::read_to_string(&self.path).unwrap_or_default();
+            let text = crate::files::read_text(&self.path).unwrap_or_default();
             SourceMap::new(&self.path, &text).error(key, msg).into()
         };
         let signals = Arc::new(Signals::default());
