@@ -7,6 +7,13 @@
 use crate::ModelError;
 use serde::{Deserialize, Serialize};
 
+/// Widest fc1..fc3 accepted: the paper's sizes are N = 128..1024; 4096 leaves room to explore
+/// while keeping a model under 150 MB (a config is checked before anything is allocated).
+pub const MAX_HIDDEN: usize = 4096;
+
+/// Widest embedding accepted (the released one is 128).
+pub const MAX_EMBED: usize = 4096;
+
 /// Configuration of the noise estimator and its DDPM sampler.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -99,11 +106,11 @@ impl ModelConfig {
     /// Checks the values.
     pub fn validate(&self) -> Result<(), ModelError> {
         let bad = |m: String| Err(ModelError::Config(m));
-        if self.hidden == 0 || self.hidden > 1 << 16 {
-            return bad(format!("hidden = {} (must be 1..=65536)", self.hidden));
+        if self.hidden == 0 || self.hidden > MAX_HIDDEN {
+            return bad(format!("hidden = {} (must be 1..={MAX_HIDDEN})", self.hidden));
         }
-        if self.embed == 0 || self.embed > 1 << 14 {
-            return bad(format!("embed = {} (must be 1..=16384)", self.embed));
+        if self.embed == 0 || self.embed > MAX_EMBED {
+            return bad(format!("embed = {} (must be 1..={MAX_EMBED})", self.embed));
         }
         if self.obs_dim == 0 || self.obs_dim > 1024 || self.action_dim == 0 || self.action_dim > 1024 {
             return bad(format!(

@@ -20,15 +20,27 @@ fn io_err(path: &Path, source: std::io::Error) -> ModelError {
     ModelError::Io { path: path.display().to_string(), source }
 }
 
+fn read_err(path: &Path, e: tacdiff_core::files::ReadError) -> ModelError {
+    let kind = if e.not_found { std::io::ErrorKind::NotFound } else { std::io::ErrorKind::InvalidInput };
+    io_err(path, std::io::Error::new(kind, e.message))
+}
+
+/// Reads a model file (weights or ONNX graph): a regular file of at most
+/// [`tacdiff_core::files::MODEL_FILE_MAX_BYTES`], so that a FIFO or `/dev/zero` is refused at once.
+pub fn read_model_file(path: &Path) -> Result<Vec<u8>, ModelError> {
+    tacdiff_core::files::read_bytes(path, tacdiff_core::files::MODEL_FILE_MAX_BYTES)
+        .map_err(|e| read_err(path, e))
+}
+
 impl Model {
     /// Loads `path` (safetensors) and its config.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
+        let bytes = read_model_file(path)?;
         let cfg_path = config_path(path);
-        let json = match std::fs::read_to_string(&cfg_path) {
+        let json = match tacdiff_core::files::read_text(&cfg_path) {
             Ok(text) => Some((text, cfg_path.display().to_string())),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(e) => return Err(io_err(&cfg_path, e)),
+            Err(e) if e.not_found => None,
+            Err(e) => return Err(read_err(&cfg_path, e)),
         };
         Self::from_safetensors_bytes(
             &bytes,
@@ -60,6 +72,32 @@ impl Model {
                 ModelConfig::from_json(text, &format!("{origin} (metadata)"))?
             }
         };
+        // A model whose observation input is not as wide as the config says is reported as such.
+        if let Some(shape) = st.tensor("x_embed_nn.0.weight").ok().map(|v| v.shape().to_vec())
+            && shape.len() == 2
+            && shape[1] != cfg.obs_dim
+        {
+            return Err(ModelError::Config(format!(
+                "{origin}: the observation embedding takes {} values per observation ({} inputs), the config says {} ({} inputs)",
+                shape[1],
+                shape[1] * cfg.n_obs,
+                cfg.obs_dim,
+                cfg.input_width()
+            )));
+        }
+        // Every tensor the config implies must be in the file with that exact shape before any
+        // memory is set aside for the model, so a config that disagrees with its weights is a
+        // clear error, not a large allocation.
+        for spec in crate::layout::tensor_specs(&cfg) {
+            let view = st.tensor(&spec.name).map_err(|_| ModelError::MissingWeight(spec.name.clone()))?;
+            if view.shape() != spec.shape.as_slice() {
+                return Err(ModelError::Shape {
+                    name: spec.name.clone(),
+                    found: view.shape().to_vec(),
+                    expected: spec.shape.clone(),
+                });
+            }
+        }
         let mut tensors = BTreeMap::new();
         for (name, view) in st.iter() {
             if name.ends_with("num_batches_tracked") {
@@ -74,19 +112,6 @@ impl Model {
             let data: Vec<f32> =
                 view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
             tensors.insert(name.to_string(), (view.shape().to_vec(), data));
-        }
-        // A model whose observation input is not as wide as the config says is reported as such.
-        if let Some((shape, _)) = tensors.get("x_embed_nn.0.weight")
-            && shape.len() == 2
-            && shape[1] != cfg.obs_dim
-        {
-            return Err(ModelError::Config(format!(
-                "{origin}: the observation embedding takes {} values per observation ({} inputs), the config says {} ({} inputs)",
-                shape[1],
-                shape[1] * cfg.n_obs,
-                cfg.obs_dim,
-                cfg.input_width()
-            )));
         }
         Self::from_tensors(&cfg, &tensors)
     }
@@ -115,5 +140,40 @@ impl Model {
         std::fs::write(path, bytes).map_err(|e| io_err(path, e))?;
         let cfg = config_path(path);
         std::fs::write(&cfg, self.config.to_json() + "\n").map_err(|e| io_err(&cfg, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_config_wider_than_its_weights_is_refused_before_allocating() {
+        let small = Model::zeros(&ModelConfig::with_hidden(8)).expect("model");
+        let bytes = small.to_safetensors_bytes().expect("bytes");
+        // 4096 wide passes the config's bound, but the file holds 8-wide tensors.
+        let cfg = ModelConfig::with_hidden(4096).to_json();
+        let e = Model::from_safetensors_bytes(&bytes, Some((&cfg, "model.json")), "model.safetensors").err();
+        match e {
+            Some(ModelError::Shape { found, expected, .. }) => {
+                assert_ne!(found, expected);
+                assert!(expected.contains(&4096), "{expected:?}");
+            }
+            other => panic!("expected a shape error, got {other:?}"),
+        }
+        // Beyond the bound the config itself is refused.
+        let huge = ModelConfig::with_hidden(1 << 16).to_json();
+        let e = Model::from_safetensors_bytes(&bytes, Some((&huge, "model.json")), "model.safetensors").err();
+        assert!(
+            matches!(&e, Some(ModelError::Config(m)) if m.contains("hidden = 65536 (must be 1..=4096)")),
+            "{e:?}"
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_is_not_read_as_a_model() {
+        let e = Model::load(Path::new("/dev/zero")).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("/dev/zero") && e.contains("character device"), "{e}");
     }
 }

@@ -70,8 +70,7 @@ fn floats(path: &Path, t: &TensorProto) -> Result<Vec<f32>, ModelError> {
 
 /// Reads `path`.
 pub fn import(path: &Path) -> Result<OnnxImport, ModelError> {
-    let bytes =
-        std::fs::read(path).map_err(|e| ModelError::Io { path: path.display().to_string(), source: e })?;
+    let bytes = crate::io::read_model_file(path)?;
     let m = ModelProto::parse_from_bytes(&bytes).map_err(|e| err(path, format!("not an ONNX model: {e}")))?;
     let g = m.graph.as_ref().ok_or_else(|| err(path, "no graph"))?;
 
