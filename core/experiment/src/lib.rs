@@ -47,6 +47,13 @@ pub struct Space {
 }
 
 impl Space {
+    /// `label = value` for each dimension, for error messages.
+    pub fn describe(&self, values: &[f64]) -> String {
+        let parts: Vec<String> =
+            self.dims.iter().zip(values).map(|(d, v)| format!("{} = {}", d.label, round(*v))).collect();
+        format!("{{{}}}", parts.join(", "))
+    }
+
     /// The reference's 18 parameters on the `expert_insert` primitive: 6 search amplitudes,
     /// 5 frequencies (x, y, z, rx, ry; rz keeps the tree's), 5 phases (y, z, rx, ry, rz,
     /// relative to x, which keeps the tree's), 2 stiffnesses (lateral x = y, rotational).
@@ -311,14 +318,33 @@ struct Objective<'a> {
     seeds: Vec<u64>,
     log: &'a Mutex<Vec<(Vec<f64>, Evaluation)>>,
     on_eval: &'a (dyn Fn() + Sync),
+    /// The first evaluation that failed: it stops the optimisation after this generation.
+    failure: &'a Mutex<Option<ExperimentError>>,
 }
 
 impl ParallelObjectiveFunction for Objective<'_> {
     fn evaluate_parallel(&self, x: &DVector<f64>) -> f64 {
         let values = self.space.decode(x.as_slice());
-        let e = with_values(self.task, self.space, &values)
+        let failed = match self.failure.lock() {
+            Ok(f) => f.is_some(),
+            Err(_) => true,
+        };
+        if failed {
+            // Already failed: the generation is thrown away, its costs unused.
+            return f64::MAX;
+        }
+        let e = match with_values(self.task, self.space, &values)
             .and_then(|t| evaluate(&t, &(self.registry)(), &self.seeds))
-            .unwrap_or(Evaluation { cost: 2.0, successes: 0, trials: self.seeds.len() });
+        {
+            Ok(e) => e,
+            Err(e) => {
+                let named = err(format!("evaluating the candidate {}: {e}", self.space.describe(&values)));
+                if let Ok(mut f) = self.failure.lock() {
+                    f.get_or_insert(named);
+                }
+                return f64::MAX;
+            }
+        };
         // Out-of-range points cost a little more, so the search returns into the box.
         let out: f64 = x.iter().map(|u| (u - u.clamp(0.0, 1.0)).abs()).sum();
         let cost = e.cost + 0.1 * out;
@@ -349,7 +375,8 @@ pub fn optimise(
         .map_err(|e| err(e.to_string()))?;
     let start = evaluate(task, &registry(), &seeds)?;
     let log = Mutex::new(Vec::new());
-    let objective = Objective { task, space, registry, seeds, log: &log, on_eval };
+    let failure = Mutex::new(None);
+    let objective = Objective { task, space, registry, seeds, log: &log, on_eval, failure: &failure };
     let mut cma = CMAESOptions::new(space.encode(&start_values), settings.sigma)
         .population_size(settings.population.max(2))
         .max_generations(settings.generations)
@@ -360,6 +387,9 @@ pub fn optimise(
     let mut history = Vec::new();
     for g in 1..=settings.generations {
         let stop = pool.install(|| cma.next_parallel());
+        if let Some(e) = failure.lock().map_err(|_| err("an evaluation panicked"))?.take() {
+            return Err(e);
+        }
         let log: Vec<(Vec<f64>, Evaluation)> =
             log.lock().map(|mut l| std::mem::take(&mut *l)).unwrap_or_default();
         let mean = log.iter().map(|(_, e)| e.cost).sum::<f64>() / log.len().max(1) as f64;
