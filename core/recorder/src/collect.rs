@@ -176,7 +176,11 @@ where
                 s.spawn(move || {
                     let mut registry = factory();
                     for lib in &task.spec.plugins {
-                        let _ = registry.load(&tacdiff_core::tree::load::relative(&task.path, lib));
+                        let path = tacdiff_core::tree::load::relative(&task.path, lib);
+                        if let Err(e) = registry.load(&path) {
+                            let _ = tx.send(Msg::Failed(format!("plugin library {}: {e}", path.display())));
+                            return;
+                        }
                     }
                     let mut exec = match task.build_executor(&registry, true) {
                         Ok(e) => e,

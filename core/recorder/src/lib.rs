@@ -23,5 +23,6 @@ pub use read::{DatasetSummary, EpisodeFrames, EpisodeSummary, read_episode, read
 pub use stats::FeatureStats;
 pub use writer::{
     DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, KV_DATASET, KV_EPISODE,
-    KV_EPISODES, LeRobotWriter, ResumeInfo, STAGING_DIR, data_file_path, folder_size,
+    KV_EPISODES, LeRobotWriter, MISMATCH_ADVICE, ResumeInfo, STAGING_DIR, data_file_path, folder_size,
+    remove_dataset,
 };

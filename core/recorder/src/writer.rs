@@ -59,6 +59,57 @@ pub struct DatasetIdentity {
     pub fingerprint: String,
 }
 
+impl DatasetIdentity {
+    /// What differs between a stored identity (`self`) and the one a run would write, in words.
+    pub fn differences(&self, now: &DatasetIdentity) -> String {
+        let mut d = Vec::new();
+        if self.task != now.task {
+            d.push(format!("task `{}`, now `{}`", self.task, now.task));
+        }
+        if self.robot_type != now.robot_type {
+            d.push(format!("driver `{}`, now `{}`", self.robot_type, now.robot_type));
+        }
+        if self.fps != now.fps {
+            d.push(format!("{} frames/s, now {}", self.fps, now.fps));
+        }
+        if self.base_seed != now.base_seed {
+            d.push(format!("base seed {}, now {}", self.base_seed, now.base_seed));
+        }
+        if self.fingerprint != now.fingerprint {
+            d.push(format!(
+                "settings {}, now {} (the task with its --set overrides, or the tree file, changed)",
+                self.fingerprint, now.fingerprint
+            ));
+        }
+        d.join("; ")
+    }
+}
+
+/// What to do about a folder that holds a dataset of other settings.
+pub const MISMATCH_ADVICE: &str = "rerun with the same task and --set values to continue it, pass --restart to delete it and start \
+     over, or give another --out";
+
+/// Removes the dataset in `dir` (its `meta`, `data` and staging folders, nothing else), for
+/// `collect --restart`; returns the number of files removed. A folder without a dataset is left
+/// as it is.
+pub fn remove_dataset(dir: &Path) -> Result<u64> {
+    let mut removed = 0;
+    for k in ["meta", "data", STAGING_DIR] {
+        let p = dir.join(k);
+        if p.is_dir() {
+            removed += count_files(&p);
+            std::fs::remove_dir_all(&p).map_err(io(&p))?;
+        }
+    }
+    Ok(removed)
+}
+
+fn count_files(dir: &Path) -> u64 {
+    std::fs::read_dir(dir)
+        .map(|rd| rd.flatten().map(|e| if e.path().is_dir() { count_files(&e.path()) } else { 1 }).sum())
+        .unwrap_or(0)
+}
+
 /// How to write a dataset.
 #[derive(Clone, Debug)]
 pub struct DatasetMeta {
@@ -440,14 +491,9 @@ impl LeRobotWriter {
                 return Err(crate::RecorderError::Mismatch {
                     path: dir.to_path_buf(),
                     message: format!(
-                        "holds a dataset of another task or other settings (task `{}`, base seed {}, \
-                         settings {}; now task `{}`, base seed {}, settings {}); use another folder",
-                        found.task,
-                        found.base_seed,
-                        found.fingerprint,
-                        identity.task,
-                        identity.base_seed,
-                        identity.fingerprint
+                        "holds {} episodes of another task or other settings ({}); {MISMATCH_ADVICE}",
+                        kv_json::<Vec<EpisodeRecord>>(&kv, KV_EPISODES, path).map_or(0, |r| r.len()),
+                        found.differences(identity),
                     ),
                 });
             }
@@ -559,6 +605,7 @@ impl LeRobotWriter {
 
     fn recover_staging(&mut self) -> Result<()> {
         let staged = sorted_numbered(&self.dir.join(STAGING_DIR), "episode-", ".parquet")?;
+        let staged_count = staged.len();
         let mut accepting = true;
         for (k, path) in staged {
             let next = self.next_episode();
@@ -566,6 +613,21 @@ impl LeRobotWriter {
                 // Already in a closed data file.
                 std::fs::remove_file(&path).map_err(io(&path))?;
                 continue;
+            }
+            // A staged episode of other settings is the previous run's data: never dropped
+            // silently.
+            if let Ok((kv, _)) = footer(&path)
+                && let Ok(id) = kv_json::<DatasetIdentity>(&kv, KV_DATASET, &path)
+                && id != self.meta.identity
+            {
+                return Err(crate::RecorderError::Mismatch {
+                    path: self.dir.clone(),
+                    message: format!(
+                        "holds {} staged episodes of an interrupted run with other settings ({}); {MISMATCH_ADVICE}",
+                        staged_count,
+                        id.differences(&self.meta.identity),
+                    ),
+                });
             }
             let got =
                 if accepting && k == next { self.read_staged(&path, next).ok().flatten() } else { None };

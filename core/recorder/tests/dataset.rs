@@ -293,3 +293,49 @@ fn pyarrow_and_pandas_read_the_dataset() {
     println!("{text}");
     assert!(out.status.success(), "pyarrow check failed:\n{text}");
 }
+
+#[test]
+fn a_rerun_with_other_settings_after_a_crash_keeps_the_staged_episodes() {
+    let task = task();
+    let dir = scratch("changed-settings");
+    // "Crash" after staging 2 episodes.
+    {
+        let meta = DatasetMeta { identity: identity_for(&task, None), data_file_size_mb: 100.0 };
+        let mut w = LeRobotWriter::open(&dir, meta).unwrap();
+        let mut exec = task.build_executor(&registry(), true).unwrap();
+        for k in 0..2 {
+            let o = exec.run_trial(task.spec.seed + k).unwrap();
+            let reason = format!("{:?}", o.reason);
+            w.append_episode(&EpisodeInput {
+                trace: exec.trace(),
+                seed: o.seed,
+                success: o.success,
+                reason: &reason,
+                duration_s: o.time_s,
+            })
+            .unwrap();
+        }
+    }
+    let staged = |d: &Path| std::fs::read_dir(d.join(".staging")).map(|r| r.count()).unwrap_or(0);
+    assert_eq!(staged(&dir), 2);
+    // The same task with a changed time limit: refused, saying what differs and what to do.
+    let overrides = [tacdiff_core::task::Override::parse("time_limit_s=9").unwrap()];
+    let changed =
+        load_task(&repo_root().join("trees/tasks/point-mass-expert.yaml"), &overrides, &mut registry())
+            .unwrap();
+    let e = collect(&changed, registry, &dir, &opts(3, 1), &mut quiet).err();
+    let msg = e.as_ref().map(ToString::to_string).unwrap_or_default();
+    assert!(matches!(e, Some(RecorderError::Mismatch { .. })), "{msg}");
+    assert!(
+        msg.contains("2 staged episodes") && msg.contains("settings ") && msg.contains("--restart"),
+        "{msg}"
+    );
+    assert_eq!(staged(&dir), 2, "the staged episodes must survive the refused rerun");
+    // With the original settings the rerun continues from them.
+    let s = collect(&task, registry, &dir, &opts(3, 1), &mut quiet).unwrap();
+    assert_eq!((s.resume.from_staging, s.recorded, s.totals.episodes), (2, 1, 3));
+    // A restart deletes the dataset (and says how many files), then the new settings record anew.
+    assert!(tacdiff_recorder::remove_dataset(&dir).unwrap() >= 3);
+    let s = collect(&changed, registry, &dir, &opts(2, 1), &mut quiet).unwrap();
+    assert_eq!((s.resume.from_data_files, s.recorded), (0, 2));
+}
