@@ -3,6 +3,50 @@
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
+/// Most parallel workers `--jobs` accepts (each holds a simulator and a policy).
+pub const MAX_JOBS: usize = 64;
+
+fn parse_count(s: &str, max: usize, what: &str) -> Result<usize, String> {
+    let n: usize = s.trim().parse().map_err(|_| format!("`{s}` is not a whole number"))?;
+    if n == 0 || n > max {
+        return Err(format!("{what} must be 1..={max}, got {n}"));
+    }
+    Ok(n)
+}
+
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    parse_count(s, MAX_JOBS, "the number of parallel workers")
+}
+
+fn parse_eval_samples(s: &str) -> Result<usize, String> {
+    parse_count(s, 1_000_000, "the number of sampled actions")
+}
+
+/// A finite number in (0, max].
+fn parse_range(s: &str, max: f64, what: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(x.is_finite() && x > 0.0 && x <= max) {
+        return Err(format!("{what} must be a finite number in (0, {max}], got {x}"));
+    }
+    Ok(x)
+}
+
+fn parse_bench_seconds(s: &str) -> Result<f64, String> {
+    parse_range(s, 3600.0, "seconds of timing")
+}
+
+fn parse_sigma(s: &str) -> Result<f64, String> {
+    parse_range(s, 1.0, "the step size (a fraction of each range)")
+}
+
+fn parse_lr(s: &str) -> Result<f64, String> {
+    parse_range(s, 1.0, "the learning rate")
+}
+
+fn parse_budget(s: &str) -> Result<f64, String> {
+    parse_range(s, 30.0 * 86_400.0, "the budget in seconds")
+}
+
 /// Force-domain robot skills: behaviour trees, diffusion policies and a 1 kHz impedance executor.
 ///
 /// A task file (YAML) names a robot driver, an object and hole, a behaviour tree, a policy and a
@@ -46,8 +90,8 @@ pub enum Command {
         /// Override a task field: KEY=VALUE with a dotted key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Parallel workers, each with its own driver (simulation only).
-        #[arg(long, default_value_t = 1)]
+        /// Parallel workers, each with its own driver (simulation only; 1..=64).
+        #[arg(long, default_value_t = 1, value_parser = parse_jobs)]
         jobs: usize,
         /// Write a per-tick CSV trace of each trial into this folder.
         #[arg(long, value_name = "DIR")]
@@ -81,11 +125,11 @@ pub enum Command {
         /// First seed of the trials (kept apart from the evaluation seeds 0..99).
         #[arg(long, default_value_t = 1000)]
         base_seed: u64,
-        /// Parallel workers.
-        #[arg(long, default_value_t = 2)]
+        /// Parallel workers (1..=64).
+        #[arg(long, default_value_t = 2, value_parser = parse_jobs)]
         jobs: usize,
         /// Initial CMA-ES step size, as a fraction of each parameter's range.
-        #[arg(long, default_value_t = 0.15)]
+        #[arg(long, default_value_t = 0.15, value_parser = parse_sigma)]
         sigma: f64,
         /// Write the best parameters (YAML) here instead of printing them.
         #[arg(long, value_name = "FILE")]
@@ -106,8 +150,12 @@ pub enum Command {
         /// The dataset folder (created, or continued).
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
-        /// Parallel workers, each with its own driver (simulation only).
-        #[arg(long, default_value_t = 1)]
+        /// Delete the dataset already in DIR (data files and the staged episodes of an
+        /// interrupted run) and start over; without it, a dataset of other settings is refused.
+        #[arg(long)]
+        restart: bool,
+        /// Parallel workers, each with its own driver (simulation only; 1..=64).
+        #[arg(long, default_value_t = 1, value_parser = parse_jobs)]
         jobs: usize,
         /// Override a task field: KEY=VALUE with a dotted key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -197,13 +245,13 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 4096)]
     pub batch: usize,
     /// Initial learning rate (Adam).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = parse_lr)]
     pub lr: f64,
     /// Seed of the split, initialisation, batches and noise.
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
     /// Wall-clock budget in seconds: the planned epochs shrink to fit (re-planned every epoch).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = parse_budget)]
     pub budget: Option<f64>,
     /// Use at most this many samples (every k-th), for a short budget.
     #[arg(long)]
@@ -292,8 +340,8 @@ pub enum BenchCommand {
     /// (when ../shared/reference/tacdiffusion-onnx exists), every variant side by side in one run:
     /// median and p10/p90.
     Inference {
-        /// Seconds of timing per (model, variant).
-        #[arg(long, default_value_t = 2.0)]
+        /// Seconds of timing per (model, variant), in (0, 3600].
+        #[arg(long, default_value_t = 2.0, value_parser = parse_bench_seconds)]
         seconds: f64,
         /// All native variants (f32/f16/bf16/int8 on 1 and 2 threads), not just the exact ones.
         #[arg(long)]
@@ -335,8 +383,8 @@ pub enum ModelCommand {
         /// 36 comma-separated values: the current observation, then the one 6 ticks back.
         #[arg(long, allow_hyphen_values = true)]
         obs: String,
-        /// Number of sampled actions.
-        #[arg(long, default_value_t = 100)]
+        /// Number of sampled actions (1..=1000000).
+        #[arg(long, default_value_t = 100, value_parser = parse_eval_samples)]
         samples: usize,
         /// Seed of the sampling noise.
         #[arg(long, default_value_t = 0)]

@@ -7,7 +7,19 @@ mod registry;
 use clap::Parser;
 use std::process::ExitCode;
 
+/// Restores the default action of SIGPIPE. Rust ignores it, so a print into a closed pipe
+/// (`tacdiff primitives | head -1`) fails and `println!` panics; with the default, the process
+/// ends quietly as other Unix tools do (status 141 in a shell). Files are unaffected.
+fn quiet_broken_pipes() {
+    #[cfg(unix)]
+    // SAFETY: called first thing in `main`, before any thread exists; SIG_DFL is a valid handler.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_broken_pipes();
     let cli = cli::Cli::parse();
     let filter = if cli.verbose > 0 { "info" } else { "warn" };
     tracing_subscriber::fmt()

@@ -12,6 +12,7 @@ pub struct CollectArgs {
     pub out: PathBuf,
     pub jobs: usize,
     pub set: Vec<String>,
+    pub restart: bool,
 }
 
 /// Bytes in words (MB = 10^6 bytes).
@@ -31,6 +32,16 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
         Ok(t) => t,
         Err(code) => return Ok(code),
     };
+    super::outputs::check_dir(&args.out, "--out")?;
+    if args.restart {
+        let removed = tacdiff_recorder::remove_dataset(&args.out).map_err(|e| e.to_string())?;
+        if removed > 0 {
+            eprintln!(
+                "--restart: deleted the dataset in {} ({removed} files: data, metadata and staged episodes)",
+                args.out.display()
+            );
+        }
+    }
     let options = CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), ..Default::default() };
     let bar = ProgressBar::new(args.episodes);
     bar.set_style(
@@ -55,6 +66,12 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
     bar.finish_and_clear();
     let s = result.map_err(|e| e.to_string())?;
     let t = &s.totals;
+    for p in &s.resume.removed {
+        eprintln!(
+            "removed {}: a partial or out-of-sequence file of an interrupted run (recorded again)",
+            p.display()
+        );
+    }
     if s.resume.from_data_files + s.resume.from_staging > 0 {
         println!(
             "resumed: {} episodes were already stored ({} recovered from an interrupted run)",

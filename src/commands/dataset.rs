@@ -8,6 +8,7 @@ use tacdiff_recorder::{plot_episode, read_summary};
 /// `tacdiff dataset plot DIR --episode K [-o out.png]`.
 pub fn plot(dir: &Path, episode: u64, out: Option<&Path>) -> Result<ExitCode, String> {
     let png = out.map_or_else(|| PathBuf::from(format!("episode-{episode}.png")), Path::to_path_buf);
+    super::outputs::check_file(&png, "-o")?;
     plot_episode(dir, episode, &png).map_err(|e| e.to_string())?;
     println!("{}", png.display());
     Ok(ExitCode::SUCCESS)

@@ -40,6 +40,7 @@ pub fn plot_denoise(
         return Err(format!("--samples {samples}: draw 1 to 50"));
     }
     let x = observation(obs)?;
+    super::outputs::check_file(out, "-o")?;
     let m = super::model::load_model(model)?;
     let schedule = Schedule::new(&m.config);
     let calls = schedule.calls();

@@ -5,6 +5,7 @@ mod dataset;
 mod denoise;
 mod model;
 mod optimize;
+mod outputs;
 mod plugins;
 mod reference;
 mod run;
@@ -66,8 +67,8 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 out,
             })
         }
-        Command::Collect { task, episodes, out, jobs, set } => {
-            collect::run(collect::CollectArgs { task, episodes, out, jobs, set })
+        Command::Collect { task, episodes, out, jobs, set, restart } => {
+            collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart })
         }
         Command::Train(args) => train::run(&args),
         Command::Dataset { action } => match action {

@@ -39,6 +39,9 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         sigma: args.sigma,
         optimiser_seed: 1,
     };
+    if let Some(p) = &args.out {
+        super::outputs::check_file(p, "--out")?;
+    }
     let total = (settings.generations * settings.population) as u64;
     let bar = ProgressBar::new(total);
     bar.set_style(
@@ -49,10 +52,17 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
     );
     let libs: Vec<PathBuf> =
         task.spec.plugins.iter().map(|l| tacdiff_core::tree::load::relative(&task.path, l)).collect();
+    // A library that loaded when the task was checked but fails now is reported; the
+    // evaluation that needed it then fails and stops the optimisation.
+    let load_errors = std::sync::Mutex::new(Vec::<String>::new());
     let make_registry = || {
         let mut r = crate::registry::registry().0;
         for l in &libs {
-            let _ = r.load(l);
+            if let Err(e) = r.load(l)
+                && let Ok(mut errors) = load_errors.lock()
+            {
+                errors.push(format!("plugin library {}: {e}", l.display()));
+            }
         }
         r
     };
@@ -69,8 +79,14 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         }
         bar.set_message(format!("best {:.3}", p.best_cost));
     };
-    let outcome = optimise(&task, &space, &settings, &make_registry, &on_eval, &mut on_gen)
-        .map_err(|e| e.to_string())?;
+    let outcome = optimise(&task, &space, &settings, &make_registry, &on_eval, &mut on_gen);
+    let load_errors = load_errors.into_inner().unwrap_or_else(|p| p.into_inner());
+    let outcome = outcome.map_err(|e| {
+        let mut lines = load_errors.clone();
+        lines.dedup();
+        lines.push(e.to_string());
+        lines.join("\nerror: ")
+    })?;
     bar.finish_and_clear();
     let yaml = values_yaml(&task, &space, &outcome.values).map_err(|e| e.to_string())?;
     println!(

@@ -76,7 +76,8 @@ fn run_trials(
     let worker = || -> Result<(), String> {
         let mut registry = registry_for();
         for lib in &task.spec.plugins {
-            let _ = registry.load(&tacdiff_core::tree::load::relative(&task.path, lib));
+            let path = tacdiff_core::tree::load::relative(&task.path, lib);
+            registry.load(&path).map_err(|e| format!("plugin library {}: {e}", path.display()))?;
         }
         let mut exec = task.build_executor(&registry, trace_dir.is_some()).map_err(|d| d.to_string())?;
         loop {
@@ -136,6 +137,9 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
             )
         })
     });
+    if let Some(d) = &trace_dir {
+        super::outputs::check_dir(d, if args.trace.is_some() { "--trace" } else { "record.out" })?;
+    }
     let bar = ProgressBar::new(trials as u64);
     bar.set_style(
         ProgressStyle::with_template(

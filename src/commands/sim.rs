@@ -8,6 +8,7 @@ use tacdiff_driver_mujoco::{ObjectSpec, export_scene, side_view_png};
 
 /// Writes the generated MJCF of a MuJoCo task.
 pub fn export(task: &Path, out: &Path) -> Result<ExitCode, String> {
+    super::outputs::check_file(out, "-o")?;
     let (mut registry, _) = crate::registry::registry();
     let t = match load_task(task, &[], &mut registry) {
         Ok(t) => t,
@@ -33,6 +34,7 @@ pub fn export(task: &Path, out: &Path) -> Result<ExitCode, String> {
 
 /// Runs one trial and draws side views of its start and end.
 pub fn snapshot(task: &Path, seed: Option<u64>, dir: &Path) -> Result<ExitCode, String> {
+    super::outputs::check_dir(dir, "-o")?;
     let (mut registry, _) = crate::registry::registry();
     let t = match load_task(task, &[], &mut registry) {
         Ok(t) => t,

@@ -85,6 +85,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         threads: args.threads,
         ..TrainConfig::default()
     };
+    super::outputs::check_dir(&args.out, "--out")?;
     let t0 = Instant::now();
     let (mut set, episodes, frames) = load(args)?;
     let all = set.len();

@@ -12,7 +12,7 @@ use tacdiff_core::tree::{TreeRuntime, load_tree};
 
 /// Whether a YAML file is a tree (has a top-level `root`) rather than a task.
 pub fn is_tree_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
+    tacdiff_core::files::read_text(path)
         .ok()
         .and_then(|t| serde_yaml::from_str::<serde_yaml::Value>(&t).ok())
         .and_then(|v| v.as_mapping().map(|m| m.contains_key("root")))

@@ -155,7 +155,7 @@ impl ObjectSpec {
     /// Reads and validates an object file.
     pub fn from_file(path: &Path) -> Result<Self, ObjectError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ObjectError {
+        let text = tacdiff_core::files::read_text(path).map_err(|e| ObjectError {
             file: file.clone(),
             line: None,
             column: None,
@@ -169,7 +169,8 @@ impl ObjectSpec {
     pub fn from_yaml(text: &str, file: &str) -> Result<Self, ObjectError> {
         let spec: ObjectSpec = serde_yaml::from_str(text).map_err(|e| {
             let loc = e.location();
-            let message = e.to_string();
+            // The file's contents are never repeated (a long quoted value is dropped).
+            let message = tacdiff_core::diag::redact_contents(&e.to_string());
             // serde_yaml prefixes the path ("profile: unknown variant ..."); keep its words.
             ObjectError {
                 file: file.to_string(),
