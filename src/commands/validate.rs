@@ -30,6 +30,28 @@ pub fn check_tree(
     Ok(def)
 }
 
+/// The object file parsed and its geometry validated, as the MuJoCo driver does when `run`
+/// builds it (without compiling the scene).
+fn check_object(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics> {
+    match &task.object_file {
+        Some(o) if task.spec.driver.plugin == "mujoco" => {
+            tacdiff_driver_mujoco::ObjectSpec::from_file(o).map(|_| ()).map_err(|e| {
+                let d = tacdiff_core::diag::Diagnostic {
+                    file: PathBuf::from(&e.file),
+                    line: e.line.unwrap_or(1),
+                    col: e.column.unwrap_or(1),
+                    message: match &e.field {
+                        Some(f) => format!("field `{f}`: {}", e.message),
+                        None => e.message.clone(),
+                    },
+                };
+                d.into()
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 pub fn run(files: &[PathBuf]) -> ExitCode {
     let (mut registry, _) = crate::registry::registry();
     let mut all = Diagnostics::default();
@@ -39,7 +61,7 @@ pub fn run(files: &[PathBuf]) -> ExitCode {
         } else if is_tree_file(f) {
             check_tree(f, &registry).map(|_| ())
         } else {
-            load_task(f, &[], &mut registry).map(|_| ())
+            load_task(f, &[], &mut registry).and_then(|t| check_object(&t))
         };
         match result {
             Ok(()) => println!("{}: ok", f.display()),
