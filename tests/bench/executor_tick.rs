@@ -88,7 +88,7 @@ fn executor(tree: &str, policy: bool) -> Executor {
     std::fs::write(&tree_path, tree).expect("tree");
     let policy = if policy { "policy:\n  backend: constant\n  rate_hz: 141.8\n" } else { "" };
     let task = format!(
-        "driver: {{plugin: point_mass}}\nhole: {{position_m: [0.5, 0.0, 0.1]}}\ntree: {}\n{policy}success: {{depth_m: 0.5}}\ntime_limit_s: 1000\n",
+        "driver: {{plugin: point_mass}}\nhole: {{position_m: [0.5, 0.0, 0.1]}}\ntree: {}\n{policy}success: {{depth_m: 0.5}}\ntime_limit_s: 600\n",
         tree_path.display()
     );
     let task_path = dir.join(format!("task-{}.yaml", policy.len()));
