@@ -205,7 +205,7 @@ impl Executor {
             virtual_policy: VirtualPolicy::new(config.policy_timing),
             realtime_policy: None,
             timer: TickTimer::new(config.budget_ns),
-            monitor: Monitor::new(config.safety.clone(), &config.hole),
+            monitor: Monitor::new(config.safety.clone(), &config.hole, info.period_s),
             stop: None,
             hold_stiffness: diagonal6(&config.safety.hold_stiffness),
             hold_damping: damping_for(&diagonal6(&config.safety.hold_stiffness), 1.0),
@@ -523,9 +523,10 @@ impl Executor {
         Self::stop_command(ls);
         // Control law: the whole commanded wrench, checked and clamped in the TCP frame.
         let r_tcp = ls.state.pose.rotation.to_rotation_matrix();
+        let mut f_base = Wrench::zeros();
         let mut wrench_tcp = Wrench::zeros();
         for _ in 0..2 {
-            let f_base = cartesian_wrench(&LawInputs {
+            f_base = cartesian_wrench(&LawInputs {
                 state: &ls.state,
                 model: &ls.model,
                 command: &ls.command,
@@ -544,8 +545,11 @@ impl Executor {
                 }
             }
         }
-        ls.monitor.saturate(&mut wrench_tcp);
-        let f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
+        if ls.monitor.saturate(&mut wrench_tcp) {
+            // Only a clamped wrench goes back through the rotation: an unclamped one is sent
+            // exactly as the law computed it.
+            f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
+        }
         let mut tau = torques_from_wrench(&ls.model, &f_base, ls.add_gravity);
         ls.limits.apply(&mut tau, &ls.tau_prev);
         ls.tau_prev = tau;

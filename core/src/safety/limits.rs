@@ -32,6 +32,12 @@ pub struct SafetyLimits {
     pub contact_force_n: f64,
     /// Contact reflex: measured external torque magnitude that stops the task [Nm].
     pub contact_torque_nm: f64,
+    /// The reflex acts on force and torque sustained this long [s]: the smallest magnitude over
+    /// the window must pass the threshold. A one-step impact impulse in simulation (350-625 N
+    /// for one 1 ms step when the peg lands, measured) is not a force the arm exerts, and a
+    /// joint-torque estimate such as the Franka's never shows it; a sustained overload trips
+    /// within this time.
+    pub contact_reflex_s: f64,
     /// How long a stop ramps the feed-forward to zero while holding the pose [s].
     pub stop_ramp_s: f64,
     /// Stiffness of the hold during a stop [N/m x3, Nm/rad x3] (damping ratio 1).
@@ -50,13 +56,14 @@ impl Default for SafetyLimits {
         Self {
             feed_forward: DEFAULT_FEED_FORWARD,
             wrench: DEFAULT_WRENCH,
-            stiffness: [5000.0, 5000.0, 5000.0, 500.0, 500.0, 500.0],
-            damping: [500.0, 500.0, 500.0, 50.0, 50.0, 50.0],
+            stiffness: [5000.0, 5000.0, 5000.0, 1000.0, 1000.0, 1000.0],
+            damping: [1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0],
             tcp_speed_m_s: 0.5,
             tcp_angular_speed_rad_s: 1.5,
             workspace_m: 0.3,
             contact_force_n: DEFAULT_CONTACT_FORCE_N,
             contact_torque_nm: DEFAULT_CONTACT_TORQUE_NM,
+            contact_reflex_s: 0.005,
             stop_ramp_s: 0.05,
             hold_stiffness: HOLD_STIFFNESS,
             inference_deadline_s: 10.0,
@@ -69,19 +76,22 @@ impl Default for SafetyLimits {
 /// Default feed-forward limit [N x3, Nm x3].
 pub const DEFAULT_FEED_FORWARD: [f64; 6] = [60.0, 60.0, 60.0, 15.0, 15.0, 15.0];
 /// Default commanded-wrench limit [N x3, Nm x3].
-pub const DEFAULT_WRENCH: [f64; 6] = [80.0, 80.0, 80.0, 20.0, 20.0, 20.0];
+pub const DEFAULT_WRENCH: [f64; 6] = [60.0, 60.0, 60.0, 30.0, 30.0, 30.0];
 /// Default contact-force reflex [N].
-pub const DEFAULT_CONTACT_FORCE_N: f64 = 100.0;
+pub const DEFAULT_CONTACT_FORCE_N: f64 = 150.0;
 /// Default contact-torque reflex [Nm].
-pub const DEFAULT_CONTACT_TORQUE_NM: f64 = 10.0;
+pub const DEFAULT_CONTACT_TORQUE_NM: f64 = 20.0;
 
 /// Ceilings no task may exceed: a task can widen a limit for a stronger skill, never switch it
 /// off. Force-limit and stiffness ceilings follow the Panda's published Cartesian capabilities
 /// (doc/safety.md).
 const CEILING_FORCE_N: f64 = 500.0;
 const CEILING_TORQUE_NM: f64 = 100.0;
-const CEILING_STIFFNESS: [f64; 6] = [10000.0, 10000.0, 10000.0, 1000.0, 1000.0, 1000.0];
-const CEILING_DAMPING: [f64; 6] = [2000.0, 2000.0, 2000.0, 200.0, 200.0, 200.0];
+const CEILING_STIFFNESS: [f64; 6] = [10000.0, 10000.0, 10000.0, 2000.0, 2000.0, 2000.0];
+const CEILING_DAMPING: [f64; 6] = [2000.0, 2000.0, 2000.0, 400.0, 400.0, 400.0];
+
+/// Longest reflex window [s] (the monitor keeps this many 1 ms samples).
+pub const MAX_REFLEX_WINDOW_S: f64 = 0.05;
 
 /// One problem with a task's limits: the field and what is wrong.
 #[derive(Clone, Debug, PartialEq)]
@@ -146,6 +156,7 @@ impl SafetyLimits {
         check1(&mut out, "workspace_m", self.workspace_m, 1.0, "m");
         check1(&mut out, "contact_force_n", self.contact_force_n, CEILING_FORCE_N, "N");
         check1(&mut out, "contact_torque_nm", self.contact_torque_nm, CEILING_TORQUE_NM, "Nm");
+        check1(&mut out, "contact_reflex_s", self.contact_reflex_s, MAX_REFLEX_WINDOW_S, "s");
         check1(&mut out, "stop_ramp_s", self.stop_ramp_s, 1.0, "s");
         check1(&mut out, "inference_deadline_s", self.inference_deadline_s, 600.0, "s");
         check1(&mut out, "action_age_s", self.action_age_s, 10.0, "s");

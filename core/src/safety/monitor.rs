@@ -12,10 +12,44 @@ use serde::Serialize;
 
 /// Bounds no real arm reaches: beyond them the world (a simulator, usually) has gone unphysical
 /// and the trial is a fault, not a result. The Panda's Cartesian limits are 1.7 m/s and
-/// 2.5 rad/s; its payload is 3 kg.
-const UNPHYSICAL_SPEED_M_S: f64 = 5.0;
-const UNPHYSICAL_ANGULAR_SPEED_RAD_S: f64 = 20.0;
+/// 2.5 rad/s (these bounds leave 20 % for estimation noise); its payload is 3 kg, so a sustained
+/// contact force of 5 kN cannot come from the arm. Measured: the MuJoCo Cyl-S scene jumps from
+/// below 0.1 m/s to 2.3-5.9 m/s within one 1 ms step in 8 of 100 trials (contact blow-ups).
+const UNPHYSICAL_SPEED_M_S: f64 = 2.0;
+const UNPHYSICAL_ANGULAR_SPEED_RAD_S: f64 = 3.0;
 const UNPHYSICAL_FORCE_N: f64 = 5000.0;
+
+/// Samples the reflex window can hold (50 ms at 1 kHz, [`super::limits::MAX_REFLEX_WINDOW_S`]).
+const WINDOW: usize = 64;
+
+/// The last few magnitudes of a measured signal, for "sustained" checks without allocating.
+#[derive(Clone, Debug)]
+struct Window {
+    values: [f64; WINDOW],
+    len: usize,
+    next: usize,
+    filled: usize,
+}
+
+impl Window {
+    fn new(len: usize) -> Self {
+        Self { values: [0.0; WINDOW], len: len.clamp(1, WINDOW), next: 0, filled: 0 }
+    }
+    fn reset(&mut self) {
+        self.next = 0;
+        self.filled = 0;
+    }
+    /// Adds a sample; the smallest of the last `len` (0 until the window is full).
+    fn push(&mut self, x: f64) -> f64 {
+        self.values[self.next] = x;
+        self.next = (self.next + 1) % self.len;
+        self.filled = (self.filled + 1).min(self.len);
+        if self.filled < self.len {
+            return 0.0;
+        }
+        self.values[..self.len].iter().fold(f64::INFINITY, |a, b| a.min(*b))
+    }
+}
 
 /// What stopped a trial: a limit or a fault.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,10 +77,14 @@ pub struct Peaks {
     pub tcp_angular_speed_rad_s: f64,
     /// max distance from the nominal hole along any base axis [m].
     pub workspace_m: f64,
-    /// max measured external force magnitude [N].
+    /// max measured external force magnitude, any single tick [N].
     pub contact_force_n: f64,
-    /// max measured external torque magnitude [Nm].
+    /// max measured external torque magnitude, any single tick [Nm].
     pub contact_torque_nm: f64,
+    /// max external force magnitude sustained over the reflex window (what the reflex sees) [N].
+    pub sustained_contact_force_n: f64,
+    /// max external torque magnitude sustained over the reflex window [Nm].
+    pub sustained_contact_torque_nm: f64,
 }
 
 fn max6(acc: &mut [f64; 6], v: impl Fn(usize) -> f64) {
@@ -70,6 +108,8 @@ impl Peaks {
         self.workspace_m = self.workspace_m.max(o.workspace_m);
         self.contact_force_n = self.contact_force_n.max(o.contact_force_n);
         self.contact_torque_nm = self.contact_torque_nm.max(o.contact_torque_nm);
+        self.sustained_contact_force_n = self.sustained_contact_force_n.max(o.sustained_contact_force_n);
+        self.sustained_contact_torque_nm = self.sustained_contact_torque_nm.max(o.sustained_contact_torque_nm);
     }
 }
 
@@ -78,6 +118,8 @@ impl Peaks {
 pub struct Monitor {
     limits: SafetyLimits,
     centre: Vector3<f64>,
+    force: Window,
+    torque: Window,
     /// Peaks of the current trial.
     pub peaks: Peaks,
 }
@@ -87,9 +129,17 @@ fn first_nonfinite(v: &Wrench) -> Option<u8> {
 }
 
 impl Monitor {
-    /// A monitor for `limits` (already validated) around the nominal `hole`.
-    pub fn new(limits: SafetyLimits, hole: &Pose) -> Self {
-        Self { limits, centre: hole.translation.vector, peaks: Peaks::default() }
+    /// A monitor for `limits` (already validated) around the nominal `hole`, for a control
+    /// period of `period_s`.
+    pub fn new(limits: SafetyLimits, hole: &Pose, period_s: f64) -> Self {
+        let n = (limits.contact_reflex_s / period_s).round().max(1.0) as usize;
+        Self {
+            limits,
+            centre: hole.translation.vector,
+            force: Window::new(n),
+            torque: Window::new(n),
+            peaks: Peaks::default(),
+        }
     }
 
     /// The limits in force.
@@ -100,6 +150,8 @@ impl Monitor {
     /// New trial: peaks start again.
     pub fn reset(&mut self) {
         self.peaks = Peaks::default();
+        self.force.reset();
+        self.torque.reset();
     }
 
     /// The measured state: unphysical values (a fault), then speed, workspace and contact.
@@ -119,7 +171,11 @@ impl Monitor {
         if !finite {
             return Err(Trip::Fault(Fault::Unphysical { quantity: "measured state", value: f64::NAN, bound: 0.0 }));
         }
+        let f_sustained = self.force.push(f);
+        let t_sustained = self.torque.push(t);
         let pk = &mut self.peaks;
+        pk.sustained_contact_force_n = pk.sustained_contact_force_n.max(f_sustained);
+        pk.sustained_contact_torque_nm = pk.sustained_contact_torque_nm.max(t_sustained);
         pk.tcp_speed_m_s = pk.tcp_speed_m_s.max(v);
         pk.tcp_angular_speed_rad_s = pk.tcp_angular_speed_rad_s.max(w);
         pk.workspace_m = pk.workspace_m.max(box_m);
@@ -128,7 +184,7 @@ impl Monitor {
         for (quantity, value, bound) in [
             ("TCP speed [m/s]", v, UNPHYSICAL_SPEED_M_S),
             ("TCP angular speed [rad/s]", w, UNPHYSICAL_ANGULAR_SPEED_RAD_S),
-            ("contact force [N]", f, UNPHYSICAL_FORCE_N),
+            ("sustained contact force [N]", f_sustained, UNPHYSICAL_FORCE_N),
         ] {
             if value > bound {
                 return Err(Trip::Fault(Fault::Unphysical { quantity, value, bound }));
@@ -138,11 +194,11 @@ impl Monitor {
         let trip = |limit, value, bound| {
             Err(Trip::Limit(Violation { limit, source: Source::Measured, axis: None, value, bound, time_s }))
         };
-        if f > l.contact_force_n {
-            return trip(Limit::ContactForce, f, l.contact_force_n);
+        if f_sustained > l.contact_force_n {
+            return trip(Limit::ContactForce, f_sustained, l.contact_force_n);
         }
-        if t > l.contact_torque_nm {
-            return trip(Limit::ContactTorque, t, l.contact_torque_nm);
+        if t_sustained > l.contact_torque_nm {
+            return trip(Limit::ContactTorque, t_sustained, l.contact_torque_nm);
         }
         if v > l.tcp_speed_m_s {
             return trip(Limit::TcpSpeed, v, l.tcp_speed_m_s);
@@ -200,11 +256,18 @@ impl Monitor {
     }
 
     /// Clamps a commanded wrench (TCP frame) to the limits, axis by axis; non-finite entries
-    /// become 0. The last guard: whatever happened before, nothing larger is sent.
-    pub fn saturate(&self, wrench_tcp: &mut Wrench) {
+    /// become 0. The last guard: whatever happened before, nothing larger is sent. Returns
+    /// whether anything changed.
+    pub fn saturate(&self, wrench_tcp: &mut Wrench) -> bool {
+        let mut changed = false;
         for (x, b) in wrench_tcp.iter_mut().zip(self.limits.wrench.iter()) {
-            *x = if x.is_finite() { x.clamp(-b, *b) } else { 0.0 };
+            let y = if x.is_finite() { x.clamp(-b, *b) } else { 0.0 };
+            if y != *x || !x.is_finite() {
+                changed = true;
+                *x = y;
+            }
         }
+        changed
     }
 }
 
