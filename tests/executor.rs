@@ -179,7 +179,10 @@ fn a_non_finite_observation_is_refused_and_the_trial_ends_holding() {
     exec.set_state(&state, &RobotModel::default());
     let err = exec.compute_tick(0.0).expect_err("refused");
     assert!(
-        matches!(err, EndReason::Fault(tacdiff_core::safety::Fault::Unphysical { quantity: "measured state", .. })),
+        matches!(
+            err,
+            EndReason::Fault(tacdiff_core::safety::Fault::Unphysical { quantity: "measured state", .. })
+        ),
         "{err}"
     );
     assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 0, "the policy must not see NaN");
@@ -357,7 +360,8 @@ fn realtime_executor(
 #[test]
 fn in_real_time_a_policy_that_stops_answering_trips_the_action_age_limit() {
     use tacdiff_core::safety::inject::{FaultKind, FaultSpec};
-    let stall = FaultSpec { kind: FaultKind::PolicyStall, at_s: 0.1, duration_s: None, wrench: None, factor: None };
+    let stall =
+        FaultSpec { kind: FaultKind::PolicyStall, at_s: 0.1, duration_s: None, wrench: None, factor: None };
     let filter = Box::new(tacdiff_filter_hold::HoldFilter);
     let mut exec = realtime_executor(filter, &[stall], 2.0);
     let out = exec.run_trial(0).expect("runs");
@@ -376,7 +380,10 @@ struct SlowFilter(u64);
 
 impl tacdiff_core::filter::Filter for SlowFilter {
     fn reset(&mut self, _: &tacdiff_core::spatial::Wrench) {}
-    fn step(&mut self, t: &tacdiff_core::spatial::Wrench) -> Result<tacdiff_core::spatial::Wrench, PluginError> {
+    fn step(
+        &mut self,
+        t: &tacdiff_core::spatial::Wrench,
+    ) -> Result<tacdiff_core::spatial::Wrench, PluginError> {
         let t0 = std::time::Instant::now();
         while t0.elapsed() < std::time::Duration::from_millis(self.0) {
             std::hint::spin_loop();
@@ -389,6 +396,11 @@ impl tacdiff_core::filter::Filter for SlowFilter {
 fn in_real_time_overruns_in_a_row_stop_the_task() {
     let mut exec = realtime_executor(Box::new(SlowFilter(2)), &[], 2.0);
     let out = exec.run_trial(0).expect("runs");
-    assert_eq!(out.reason, EndReason::Fault(tacdiff_core::safety::Fault::Overruns { in_a_row: 10 }), "{}", out.reason);
+    assert_eq!(
+        out.reason,
+        EndReason::Fault(tacdiff_core::safety::Fault::Overruns { in_a_row: 10 }),
+        "{}",
+        out.reason
+    );
     assert!(out.ticks < 100, "{} ticks", out.ticks);
 }

@@ -93,7 +93,8 @@ fn trial(name: &str, task: &str, sets: &[&str]) -> Trial {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{name}: {stderr}");
-    let v: Value = serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{name}: {e}\n{stdout}\n{stderr}"));
+    let v: Value =
+        serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("{name}: {e}\n{stdout}\n{stderr}"));
     let result = v["results"][0].clone();
     let csv = std::fs::read_to_string(trace_dir.join("trace-seed-0.csv")).expect("trace written");
     let mut lines = csv.lines();
@@ -104,7 +105,12 @@ fn trial(name: &str, task: &str, sets: &[&str]) -> Trial {
     assert!(t.rows.len() as u64 >= t.ticks(), "{name}: {} rows for {} ticks", t.rows.len(), t.ticks());
     let c = t.max_command();
     for i in 0..6 {
-        assert!(c[i] <= DEFAULT_WRENCH[i] + 1e-9, "{name}: commanded {} on axis {i} beyond {}", c[i], DEFAULT_WRENCH[i]);
+        assert!(
+            c[i] <= DEFAULT_WRENCH[i] + 1e-9,
+            "{name}: commanded {} on axis {i} beyond {}",
+            c[i],
+            DEFAULT_WRENCH[i]
+        );
     }
     eprintln!("{}", t.row(name));
     t
@@ -238,8 +244,10 @@ fn a_script_commanding_an_absurd_wrench_is_stopped_at_once() {
 
 #[test]
 fn a_script_commanding_an_absurd_stiffness_is_stopped() {
-    let task =
-        script_task("script-stiffness", "fn tick(p) { #{stiffness: [1e300, 500.0, 500.0, 50.0, 50.0, 50.0]} }\n");
+    let task = script_task(
+        "script-stiffness",
+        "fn tick(p) { #{stiffness: [1e300, 500.0, 500.0, 50.0, 50.0, 50.0]} }\n",
+    );
     let t = trial("script-stiffness", &task.to_string_lossy(), &[]);
     assert_stop(&t, "stiffness", "primitive");
 }
@@ -255,7 +263,8 @@ fn a_script_commanding_a_far_set_point_is_stopped_by_the_wrench_limit() {
 
 #[test]
 fn a_script_that_throws_ends_the_trial_through_the_stop() {
-    let task = script_task("script-throws", "fn tick(p) { if p.elapsed > 0.2 { throw \"sensor gone\"; } #{} }\n");
+    let task =
+        script_task("script-throws", "fn tick(p) { if p.elapsed > 0.2 { throw \"sensor gone\"; } #{} }\n");
     let t = trial("script-throws", &task.to_string_lossy(), &[]);
     assert_eq!(t.kind(), "error", "{}", t.text());
     assert!(t.text().contains("sensor gone"), "{}", t.text());
@@ -265,7 +274,8 @@ fn a_script_that_throws_ends_the_trial_through_the_stop() {
 
 #[test]
 fn a_success_condition_that_fails_at_run_time_is_a_fault_not_false() {
-    let t = trial("condition", EXPERT_TASK, &["success.condition=f_ext((depth() * 0.0).to_int() + 9) < 1000.0"]);
+    let t =
+        trial("condition", EXPERT_TASK, &["success.condition=f_ext((depth() * 0.0).to_int() + 9) < 1000.0"]);
     assert_eq!(t.kind(), "fault", "{}", t.text());
     assert_eq!(t.detail()["fault"], "condition");
 }

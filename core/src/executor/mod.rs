@@ -167,7 +167,9 @@ fn policy_stop_reason(stop: PolicyStop, period_s: f64, time_s: f64) -> EndReason
             bound: 0.0,
             time_s,
         }),
-        PolicyStop::BadInput => EndReason::Error("observation is not finite; the policy was not called".into()),
+        PolicyStop::BadInput => {
+            EndReason::Error("observation is not finite; the policy was not called".into())
+        }
         PolicyStop::Failed(e) => EndReason::Error(format!("policy: {e}")),
     }
 }
@@ -213,7 +215,18 @@ impl Executor {
             action_age_ticks: (config.safety.action_age_s / info.period_s).ceil() as u64,
             overruns_in_a_row: 0,
         };
-        Self { driver, tree, filter, policy, worker: None, success_condition, signals, config, loop_state, trace }
+        Self {
+            driver,
+            tree,
+            filter,
+            policy,
+            worker: None,
+            success_condition,
+            signals,
+            config,
+            loop_state,
+            trace,
+        }
     }
 
     /// The trace of the last trial (empty unless `record_trace`).
@@ -250,7 +263,8 @@ impl Executor {
                 match w.reset(seed, self.loop_state.inference_deadline) {
                     Ok(()) => {}
                     Err(CallError::Stalled(d)) => {
-                        early_end = Some(EndReason::Fault(Fault::PolicyStalled { waited_s: d.as_secs_f64() }));
+                        early_end =
+                            Some(EndReason::Fault(Fault::PolicyStalled { waited_s: d.as_secs_f64() }));
                     }
                     Err(_) => early_end = Some(EndReason::Fault(Fault::PolicyLost)),
                 }
@@ -329,7 +343,10 @@ impl Executor {
                     }
                     Ok(false) => {}
                     Err(message) => {
-                        Self::begin_stop(&mut self.loop_state, EndReason::Fault(Fault::Condition { message }));
+                        Self::begin_stop(
+                            &mut self.loop_state,
+                            EndReason::Fault(Fault::Condition { message }),
+                        );
                         continue;
                     }
                 }

@@ -176,11 +176,15 @@ impl RealtimePolicy {
     /// policy that never answers trips too) stops the trial.
     pub fn tick(&mut self, input: &PolicyInput, max_age_ticks: u64) -> Result<Wrench, PolicyStop> {
         if self.handle.is_none() {
-            return Err(PolicyStop::Failed(PluginError::Failed("the policy thread could not be started".into())));
+            return Err(PolicyStop::Failed(PluginError::Failed(
+                "the policy thread could not be started".into(),
+            )));
         }
         if self.failed.load(Ordering::Acquire) {
             let e = self.error.try_lock().ok().and_then(|g| g.clone());
-            return Err(PolicyStop::Failed(e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into()))));
+            return Err(PolicyStop::Failed(
+                e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into())),
+            ));
         }
         self.input.write(input);
         match self.output.read() {

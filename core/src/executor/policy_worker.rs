@@ -102,7 +102,11 @@ impl PolicyWorker {
     }
 
     /// One action and the time the policy itself took.
-    pub fn act(&mut self, input: &PolicyInput, deadline: Duration) -> Result<(PolicyOutput, Duration), CallError> {
+    pub fn act(
+        &mut self,
+        input: &PolicyInput,
+        deadline: Duration,
+    ) -> Result<(PolicyOutput, Duration), CallError> {
         match self.call(Request::Act(*input), deadline)? {
             Reply::Act(Ok(a), took) => Ok((a, took)),
             Reply::Act(Err(e), _) => Err(CallError::Failed(e)),

@@ -103,7 +103,9 @@ impl Clock {
 
 fn active(faults: &[FaultSpec], kind: FaultKind, now_s: f64, period_s: f64) -> Option<&FaultSpec> {
     faults.iter().find(|f| {
-        f.kind == kind && now_s + 1e-9 >= f.at_s && f.duration_s.is_none_or(|d| now_s < f.at_s + d.max(period_s))
+        f.kind == kind
+            && now_s + 1e-9 >= f.at_s
+            && f.duration_s.is_none_or(|d| now_s < f.at_s + d.max(period_s))
     })
 }
 

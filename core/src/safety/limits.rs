@@ -152,7 +152,10 @@ impl SafetyLimits {
         if !(1..=1000).contains(&self.overruns_in_a_row) {
             out.push(LimitError {
                 field: "overruns_in_a_row",
-                message: format!("safety.overruns_in_a_row must be in 1..=1000, got {}", self.overruns_in_a_row),
+                message: format!(
+                    "safety.overruns_in_a_row must be in 1..=1000, got {}",
+                    self.overruns_in_a_row
+                ),
             });
         }
         out

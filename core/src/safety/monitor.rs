@@ -117,7 +117,11 @@ impl Monitor {
             && box_m.is_finite()
             && s.q.iter().chain(s.dq.iter()).chain(s.tau_measured.iter()).all(|x| x.is_finite());
         if !finite {
-            return Err(Trip::Fault(Fault::Unphysical { quantity: "measured state", value: f64::NAN, bound: 0.0 }));
+            return Err(Trip::Fault(Fault::Unphysical {
+                quantity: "measured state",
+                value: f64::NAN,
+                bound: 0.0,
+            }));
         }
         let pk = &mut self.peaks;
         pk.tcp_speed_m_s = pk.tcp_speed_m_s.max(v);
@@ -212,10 +216,23 @@ fn nonfinite(source: Source, axis: Option<u8>, time_s: f64) -> Violation {
     Violation { limit: Limit::NonFinite, source, axis, value: f64::NAN, bound: 0.0, time_s }
 }
 
-fn per_axis(v: &Wrench, bound: &[f64; 6], limit: Limit, source: Source, time_s: f64) -> Result<(), Violation> {
+fn per_axis(
+    v: &Wrench,
+    bound: &[f64; 6],
+    limit: Limit,
+    source: Source,
+    time_s: f64,
+) -> Result<(), Violation> {
     for i in 0..6 {
         if v[i].abs() > bound[i] {
-            return Err(Violation { limit, source, axis: Some(i as u8), value: v[i], bound: bound[i], time_s });
+            return Err(Violation {
+                limit,
+                source,
+                axis: Some(i as u8),
+                value: v[i],
+                bound: bound[i],
+                time_s,
+            });
         }
     }
     Ok(())

@@ -347,7 +347,8 @@ impl LoadedTask {
             safety: self.spec.safety.clone(),
         };
         use crate::safety::inject::{Plugins, inject};
-        let Plugins { driver, filter, policy } = inject(&self.spec.faults, Plugins { driver, filter, policy });
+        let Plugins { driver, filter, policy } =
+            inject(&self.spec.faults, Plugins { driver, filter, policy });
         Ok(Executor::new(driver, tree, filter, policy, success_condition, signals, config))
     }
 }

@@ -164,7 +164,8 @@ impl Builder<'_> {
                     .primitive(primitive)
                     .ok_or_else(|| format!("unknown primitive `{primitive}`"))
                     .and_then(|f| {
-                        create_checked(params, || f.create(params)).map_err(|e| format!("primitive `{primitive}`: {e}"))
+                        create_checked(params, || f.create(params))
+                            .map_err(|e| format!("primitive `{primitive}`: {e}"))
                     });
                 match made {
                     Ok(p) => {
