@@ -118,11 +118,30 @@ impl ScriptOrigin {
     }
 }
 
+/// The name and number of parameters of a Rhai signature, `name(a: i64, b: f64) -> f64`.
+fn signature_arity(sig: &str) -> Option<(String, usize)> {
+    let open = sig.find('(')?;
+    let name = sig[..open].trim().to_string();
+    let (mut depth, mut commas, mut any) = (0_i32, 0_usize, false);
+    for c in sig[open + 1..].chars() {
+        match c {
+            '(' | '<' | '[' => depth += 1,
+            ')' if depth == 0 => return Some((name, if any { commas + 1 } else { 0 })),
+            ')' | '>' | ']' => depth -= 1,
+            ',' if depth == 0 => commas += 1,
+            c if !c.is_whitespace() => any = true,
+            _ => {}
+        }
+    }
+    None
+}
+
 /// The configured engine: limits and the signal functions, shared by every script of a task.
 #[derive(Clone)]
 pub struct ScriptEngine {
     engine: Arc<Engine>,
     signals: Arc<Signals>,
+    functions: Arc<std::sync::OnceLock<std::collections::HashSet<(String, usize)>>>,
 }
 
 impl ScriptEngine {
@@ -139,7 +158,15 @@ impl ScriptEngine {
         engine.on_print(|_| {});
         engine.on_debug(|_, _, _| {});
         signals::register(&mut engine, &signals);
-        Self { engine: Arc::new(engine), signals }
+        Self { engine: Arc::new(engine), signals, functions: Arc::default() }
+    }
+
+    /// Whether the engine has a function `name` taking `arity` arguments (of any types).
+    pub fn has_fn(&self, name: &str, arity: usize) -> bool {
+        let known = self.functions.get_or_init(|| {
+            self.engine.gen_fn_signatures(true).iter().filter_map(|s| signature_arity(s)).collect()
+        });
+        known.contains(&(name.to_string(), arity))
     }
 
     /// The Rhai engine.

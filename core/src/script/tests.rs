@@ -94,8 +94,12 @@ fn signals_reach_conditions() {
 
 #[test]
 fn out_of_range_signal_index_is_an_error() {
-    let mut c = Condition::compile(&engine(), "f_ext(9) > 0.0", origin()).expect("compiles");
-    assert!(c.check().is_err());
+    // A constant index is refused when compiling; a computed one when it is evaluated.
+    assert!(Condition::compile(&engine(), "f_ext(9) > 0.0", origin()).is_err());
+    let mut c =
+        Condition::compile(&engine(), "f_ext(time().to_int() + 9) > 0.0", origin()).expect("compiles");
+    let e = c.check().expect_err("index 9 at run time");
+    assert!(e.message.contains("index 9 out of range 0..5"), "{}", e.message);
 }
 
 #[test]
@@ -183,4 +187,38 @@ fn signal_calls_become_variables() {
     assert_eq!(text, "depth > 0.028 && f_ext_2 < -1.0 || \"time()\" == x(1)");
     let names: Vec<&str> = used.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["depth", "f_ext_2"]);
+}
+
+#[test]
+fn unknown_functions_and_constant_indices_are_refused_at_compile_time() {
+    let e = |src: &str| Condition::compile(&engine(), src, origin()).err().map(|e| e.to_string());
+    // Rhai itself would only notice these when evaluating them, and `false && ...` never does.
+    let m = e("depth() < 0.0 && frobnicate(1) > 0.0").unwrap_or_default();
+    assert!(m.contains("unknown function `frobnicate` with 1 argument;"), "{m}");
+    assert!(m.starts_with("tree.yaml:7:37:"), "{m}");
+    let m = e("depth() > 0.0 || f_ext(9) > 1.0").unwrap_or_default();
+    assert!(m.contains("f_ext(9): index 9 out of range 0..5"), "{m}");
+    let m = e("hole_pos(3) > 0.0").unwrap_or_default();
+    assert!(m.contains("hole_pos(3): index 3 out of range 0..2"), "{m}");
+    let m = e("depth(1) > 0.0").unwrap_or_default();
+    assert!(m.contains("unknown function `depth` with 1 argument"), "{m}");
+    let m = e("f_ext() > 0.0").unwrap_or_default();
+    assert!(m.contains("unknown function `f_ext` with 0 arguments"), "{m}");
+    let m = e("depth() > limit").unwrap_or_default();
+    assert!(m.contains("unknown variable `limit`"), "{m}");
+    let m = e("f_ext(0).frob() > 0.0").unwrap_or_default();
+    assert!(m.contains("unknown method `frob` with 1 argument"), "{m}");
+    // What works: signals with constant and computed indices, bare signal names, the standard
+    // library as functions and methods, keywords.
+    for ok in [
+        "depth() > 0.028 && f_ext(2) < -5.0",
+        "f_ext(1 + 1) < 0.0",
+        "depth > 0.0 && force < 10.0",
+        "abs(f_ext(0)) + f_in(5).abs() < max(1.0, twist(3)) && lateral() < 0.001",
+        "sqrt(hole_pos(0) * hole_pos(0)) >= 0.0 && time() < 10.0",
+        "type_of(depth()) == \"f64\"",
+        "\"a\".pad(3, \"b\") == \"abb\"",
+    ] {
+        assert_eq!(e(ok), None, "{ok}");
+    }
 }
