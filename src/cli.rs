@@ -72,6 +72,12 @@ pub enum Command {
         /// Task or tree files (a tree file has a `root:` key).
         #[arg(required = true)]
         files: Vec<PathBuf>,
+        /// Also load external plugin libraries (the tasks' `plugins:` and TACDIFF_PLUGIN_PATH),
+        /// which runs their code, and check the parameters of the plugins they provide. Without
+        /// it a library is only checked to be a file, and a plugin only a library could provide
+        /// is a warning: not checked.
+        #[arg(long)]
+        load_plugins: bool,
     },
     /// Run a task's trials and print a summary.
     ///

@@ -5,6 +5,13 @@ use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
 
 /// Every built-in plugin, plus those found on `TACDIFF_PLUGIN_PATH`.
 pub fn registry() -> (Registry, Vec<PluginError>) {
+    let mut r = builtin();
+    let errors = r.discover();
+    (r, errors)
+}
+
+/// The built-in plugins only: no library is opened.
+pub fn builtin() -> Registry {
     let mut r = Registry::new();
     r.add_filter(Arc::new(tacdiff_filter_ds::DynamicSystemFilterFactory), PluginSource::BuiltIn);
     r.add_filter(Arc::new(tacdiff_filter_hold::HoldFilterFactory), PluginSource::BuiltIn);
@@ -17,6 +24,5 @@ pub fn registry() -> (Registry, Vec<PluginError>) {
     for f in tacdiff_skills::factories() {
         r.add_primitive(f, PluginSource::BuiltIn);
     }
-    let errors = r.discover();
-    (r, errors)
+    r
 }

@@ -325,3 +325,88 @@ fn train_refuses_a_missing_dataset_and_a_bad_width() {
     assert!(text(&out.stderr).contains("--neurons 0"), "{}", text(&out.stderr));
     assert!(!Path::new("unused-model-dir").exists());
 }
+
+#[test]
+fn validate_does_not_open_plugin_libraries_unless_asked() {
+    let task = "tests/bad-input/plugin-not-a-library.yaml";
+    let out = tacdiff(&["validate", task]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert_eq!(text(&out.stdout), format!("{task}: ok (1 plugin not checked)\n"));
+    assert_eq!(
+        stderr,
+        format!(
+            "{task}:12:3: warning: filter plugin `low_pass`: not checked (external plugin; pass --load-plugins)\n"
+        )
+    );
+    // Asked to, it opens the library and reports the system's reason.
+    let out = tacdiff(&["validate", "--load-plugins", task]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let first = stderr.lines().next().unwrap_or_default();
+    let prefix = format!(
+        "{task}:15:5: cannot load plugin tests/bad-input/plugins/not-a-library.so: dlopen failed: tests/bad-input/plugins/not-a-library.so: "
+    );
+    assert!(first.starts_with(&prefix) && first.len() > prefix.len() + 3, "{first}");
+    assert!(stderr.contains(&format!("{task}:12:3: unknown filter plugin `low_pass`")), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn validate_runs_no_library_initialiser_without_load_plugins() {
+    // A real library whose initialiser leaves a mark and aborts, on the task's list and on
+    // TACDIFF_PLUGIN_PATH: validate must not run it; a name only it could provide is a warning.
+    let dir = std::env::temp_dir().join(format!("tacdiff-validate-init-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("path")).expect("temp dir");
+    let mark = dir.join("initialiser-ran");
+    let c = dir.join("boom.c");
+    std::fs::write(
+        &c,
+        format!(
+            "#include <stdio.h>\n#include <stdlib.h>\n__attribute__((constructor)) static void boom(void) {{\n  FILE *f = fopen(\"{}\", \"w\"); if (f) fclose(f);\n  abort();\n}}\n",
+            mark.display()
+        ),
+    )
+    .expect("write C");
+    let lib = dir.join(format!("libboom.{}", std::env::consts::DLL_EXTENSION));
+    let built = Command::new("cc").args(["-shared", "-fPIC", "-o"]).arg(&lib).arg(&c).status();
+    if !built.is_ok_and(|s| s.success()) {
+        eprintln!("skipped: no C compiler");
+        return;
+    }
+    std::fs::copy(&lib, dir.join("path").join(lib.file_name().expect("name"))).expect("copy");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tree = root.join("tests/bad-input/ok-tree.yaml");
+    let task = dir.join("task.yaml");
+    std::fs::write(
+        &task,
+        format!(
+            "driver:\n  plugin: point_mass\nhole:\n  position_m: [0.5, 0.0, 0.1]\ntree: {}\nsuccess:\n  depth_m: 0.02\npolicy:\n  backend: boom_policy\nplugins:\n  - {}\n",
+            tree.display(),
+            lib.display()
+        ),
+    )
+    .expect("write task");
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .arg("validate")
+        .arg(&task)
+        .env("TACDIFF_PLUGIN_PATH", dir.join("path"))
+        .output()
+        .expect("tacdiff runs");
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(!mark.exists(), "validate ran a library initialiser");
+    assert!(stderr.contains(":9:3: warning: policy plugin `boom_policy`: not checked"), "{stderr}");
+    // Without any library to come from, the same name is an error.
+    std::fs::write(
+        &task,
+        std::fs::read_to_string(&task).expect("read").replace("plugins:\n", "plugins: []\n#"),
+    )
+    .expect("rewrite");
+    let out = tacdiff(&["validate", &task.display().to_string()]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(":9:3: unknown policy plugin `boom_policy`"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -50,7 +50,7 @@ pub fn load_task_with(
 /// Runs a subcommand.
 pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
     match cmd {
-        Command::Validate { files } => Ok(validate::run(&files)),
+        Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
         Command::Run { task, trials, seed, set, jobs, trace, json } => {
             run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json })
         }

@@ -4,10 +4,10 @@ use super::report;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use tacdiff_core::diag::{Diagnostics, file_error};
+use tacdiff_core::diag::{Diagnostic, Diagnostics, file_error};
 use tacdiff_core::params::ExprContext;
 use tacdiff_core::script::{ScriptEngine, ScriptLimits, Signals};
-use tacdiff_core::task::load_task;
+use tacdiff_core::task::{LoadOptions, load_task_with_options};
 use tacdiff_core::tree::{TreeRuntime, load_tree};
 
 /// Whether a YAML file is a tree (has a top-level `root`) rather than a task.
@@ -52,19 +52,49 @@ fn check_object(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics
     }
 }
 
-pub fn run(files: &[PathBuf]) -> ExitCode {
-    let (mut registry, _) = crate::registry::registry();
+/// Checks one task: everything `run` checks before the first tick, without building the plugins.
+/// Returns what was left unchecked (warnings).
+fn check_task(
+    path: &Path,
+    registry: &mut tacdiff_core::plugin::Registry,
+    options: &LoadOptions,
+) -> Result<Vec<Diagnostic>, Diagnostics> {
+    let task = load_task_with_options(path, &[], registry, options)?;
+    check_object(&task)?;
+    Ok(task.warnings)
+}
+
+/// `tacdiff validate FILES [--load-plugins]`.
+pub fn run(files: &[PathBuf], load_plugins: bool) -> ExitCode {
+    let (mut registry, options) = if load_plugins {
+        let (registry, errors) = crate::registry::registry();
+        for e in errors {
+            eprintln!("warning: {e}");
+        }
+        (registry, LoadOptions::default())
+    } else {
+        // Nothing external is opened: a library's initialisers are its own code.
+        let unloaded = tacdiff_core::plugin::discoverable();
+        (crate::registry::builtin(), LoadOptions { load_plugins: false, unloaded_libraries: unloaded })
+    };
     let mut all = Diagnostics::default();
     for f in files {
         let result = if !f.exists() {
             Err(file_error(f, "no such file").into())
         } else if is_tree_file(f) {
-            check_tree(f, &registry).map(|_| ())
+            check_tree(f, &registry).map(|_| Vec::new())
         } else {
-            load_task(f, &[], &mut registry).and_then(|t| check_object(&t))
+            check_task(f, &mut registry, &options)
         };
         match result {
-            Ok(()) => println!("{}: ok", f.display()),
+            Ok(warnings) if warnings.is_empty() => println!("{}: ok", f.display()),
+            Ok(warnings) => {
+                for w in &warnings {
+                    eprintln!("{}:{}:{}: warning: {}", w.file.display(), w.line, w.col, w.message);
+                }
+                let n = warnings.len();
+                println!("{}: ok ({n} plugin{} not checked)", f.display(), if n == 1 { "" } else { "s" });
+            }
             Err(d) => all.extend(d),
         }
     }

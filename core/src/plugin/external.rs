@@ -35,6 +35,21 @@ unsafe impl Send for Loaded {}
 // SAFETY: as above.
 unsafe impl Sync for Loaded {}
 
+/// An error and its causes: libloading says "dlopen failed" and keeps the system's reason (`file
+/// too short`, `invalid ELF header`) as the source.
+fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut cur = e.source();
+    while let Some(s) = cur {
+        let text = s.to_string();
+        if !msg.contains(&text) {
+            msg = format!("{msg}: {text}");
+        }
+        cur = s.source();
+    }
+    msg
+}
+
 /// Loads `path`, checks its API version and kind.
 pub fn load_library(path: &Path) -> Result<ExternalLibrary, PluginError> {
     let shown = path.display().to_string();
@@ -43,7 +58,7 @@ pub fn load_library(path: &Path) -> Result<ExternalLibrary, PluginError> {
         return Err(load_err("no such file".into()));
     }
     // SAFETY: loading a library runs its initialisers; that is the trust a user gives a plugin.
-    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| load_err(e.to_string()))?;
+    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| load_err(with_sources(&e)))?;
     // SAFETY: the symbol's type is fixed by the ABI.
     let entry: libloading::Symbol<'_, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }.map_err(|_| {
         load_err("it exports no `tacdiff_plugin_entry` symbol: is it a tacdiff plugin?".into())

@@ -5,7 +5,7 @@ mod external;
 mod registry;
 
 pub use external::{ExternalLibrary, load_library};
-pub use registry::{PluginEntry, PluginKind, PluginSource, Registry};
+pub use registry::{PluginEntry, PluginKind, PluginSource, Registry, discoverable};
 
 use thiserror::Error;
 

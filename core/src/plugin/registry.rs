@@ -201,24 +201,27 @@ impl Registry {
     /// Loads every `*.so` (or platform equivalent) in the folders of `TACDIFF_PLUGIN_PATH`
     /// (colon-separated). Returns the libraries that failed, with their errors, without stopping.
     pub fn discover(&mut self) -> Vec<PluginError> {
-        let mut errors = Vec::new();
-        let Some(var) = std::env::var_os("TACDIFF_PLUGIN_PATH") else {
-            return errors;
-        };
-        for dir in std::env::split_paths(&var) {
-            let Ok(rd) = std::fs::read_dir(&dir) else {
-                continue;
-            };
-            let mut paths: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
-            paths.sort();
-            for p in paths {
-                if p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)
-                    && let Err(e) = self.load(&p)
-                {
-                    errors.push(e);
-                }
-            }
-        }
-        errors
+        discoverable().iter().filter_map(|p| self.load(p).err()).collect()
     }
+}
+
+/// The libraries [`Registry::discover`] would load, without opening any.
+pub fn discoverable() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let Some(var) = std::env::var_os("TACDIFF_PLUGIN_PATH") else {
+        return out;
+    };
+    for dir in std::env::split_paths(&var) {
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        let mut paths: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        paths.sort();
+        out.extend(
+            paths
+                .into_iter()
+                .filter(|p| p.extension().and_then(|e| e.to_str()) == Some(std::env::consts::DLL_EXTENSION)),
+        );
+    }
+    out
 }

@@ -58,7 +58,31 @@ pub struct LoadedTask {
     pub hole: Pose,
     /// Position of the success condition, when there is one.
     success_origin: Option<ScriptOrigin>,
+    /// What was not checked (plugins only an unloaded library could provide): empty unless
+    /// [`LoadOptions::load_plugins`] was off.
+    pub warnings: Vec<Diagnostic>,
 }
+
+/// How [`load_task_with_options`] treats external plugin libraries.
+#[derive(Clone, Debug)]
+pub struct LoadOptions {
+    /// Load the task's `plugins:` libraries (which runs their initialisers). Off, each library is
+    /// only checked to be a regular file, and a filter or policy name no built-in has is a
+    /// warning, not an error, when some library was left unloaded (its parameters unchecked).
+    pub load_plugins: bool,
+    /// Libraries from elsewhere (`TACDIFF_PLUGIN_PATH`) that were found but not loaded.
+    pub unloaded_libraries: Vec<PathBuf>,
+}
+
+impl Default for LoadOptions {
+    /// What `run` does: load every library.
+    fn default() -> Self {
+        Self { load_plugins: true, unloaded_libraries: Vec::new() }
+    }
+}
+
+/// The warning for a plugin name left unchecked.
+pub const NOT_CHECKED: &str = "not checked (external plugin; pass --load-plugins)";
 
 fn cli_error(index: usize, message: String) -> Diagnostic {
     Diagnostic { file: PathBuf::from("<command line>"), line: 1, col: index + 1, message }
@@ -121,6 +145,16 @@ pub fn load_task(
     overrides: &[Override],
     registry: &mut Registry,
 ) -> Result<LoadedTask, Diagnostics> {
+    load_task_with_options(path, overrides, registry, &LoadOptions::default())
+}
+
+/// [`load_task`], with control over external libraries.
+pub fn load_task_with_options(
+    path: &Path,
+    overrides: &[Override],
+    registry: &mut Registry,
+    options: &LoadOptions,
+) -> Result<LoadedTask, Diagnostics> {
     let text = crate::files::read_text(path).map_err(|e| {
         file_error(path, if e.not_found { e.message } else { format!("cannot read task file: {e}") })
     })?;
@@ -138,12 +172,23 @@ pub fn load_task(
     let map = Arc::new(SourceMap::new(path, &text));
     let mut diags = Diagnostics::default();
 
+    let mut warnings = Vec::new();
     for (i, lib) in spec.plugins.iter().enumerate() {
         let p = relative(path, lib);
-        if let Err(e) = registry.load(&p) {
+        let result = if options.load_plugins {
+            registry.load(&p).map(|_| ())
+        } else {
+            // Not opened: a library's initialisers are its own code.
+            crate::files::check_regular(&p, u64::MAX).map(|_| ()).map_err(|e| {
+                crate::plugin::PluginError::Load { path: p.display().to_string(), reason: e.message }
+            })
+        };
+        if let Err(e) = result {
             diags.push(map.error(&format!("plugins[{i}]"), e.to_string()));
         }
     }
+    let unchecked_libraries =
+        !options.load_plugins && (!spec.plugins.is_empty() || !options.unloaded_libraries.is_empty());
 
     // Scalars of the task itself.
     if !finite_positive(spec.time_limit_s) {
@@ -198,9 +243,17 @@ pub fn load_task(
     let mut plugin_params =
         |kind: PluginKind, name: &str, params: &serde_yaml::Mapping, key: &str| -> Option<Params> {
             let Some(specs) = registry.params(kind, name) else {
+                let field = if kind == PluginKind::Policy { "backend" } else { "plugin" };
+                if unchecked_libraries && matches!(kind, PluginKind::Filter | PluginKind::Policy) {
+                    warnings.push(map.error(
+                        &format!("{key}.{field}"),
+                        format!("{} plugin `{name}`: {NOT_CHECKED}", kind.as_str()),
+                    ));
+                    return Some(Params::default());
+                }
                 let known = registry.names(kind).join(", ");
                 diags.push(map.error(
-                    &format!("{key}.{}", if kind == PluginKind::Policy { "backend" } else { "plugin" }),
+                    &format!("{key}.{field}"),
                     format!("unknown {} plugin `{name}`; expected one of: {known}", kind.as_str()),
                 ));
                 return None;
@@ -294,6 +347,7 @@ pub fn load_task(
         object_file,
         hole,
         success_origin,
+        warnings,
     })
 }
 
