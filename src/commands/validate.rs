@@ -52,6 +52,62 @@ fn check_object(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics
     }
 }
 
+/// The model file a built-in policy backend names (`policy.params.model`) exists and its header
+/// loads, as the backend's constructor checks it when `run` builds the policy (without building
+/// it): safetensors weights with their config and shapes, ONNX graphs a readable file.
+fn check_model(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics> {
+    let (Some(policy), Some(params)) = (&task.spec.policy, &task.policy_params) else {
+        return Ok(());
+    };
+    if !["native", "onnx", "torch"].contains(&policy.backend.as_str()) {
+        return Ok(());
+    }
+    let model = params.text("model");
+    if model.is_empty() {
+        return Ok(());
+    }
+    let path = Path::new(model);
+    let at = |message: String| -> Diagnostics {
+        let text = tacdiff_core::files::read_text(&task.path).unwrap_or_default();
+        let map = tacdiff_core::diag::SourceMap::new(&task.path, &text);
+        map.error("policy.params.model", message).into()
+    };
+    if let Err(e) = tacdiff_core::files::check_regular(path, tacdiff_core::files::MODEL_FILE_MAX_BYTES) {
+        return Err(at(if e.not_found {
+            format!("model file {} not found", path.display())
+        } else {
+            format!("model file {}: {e}", path.display())
+        }));
+    }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("onnx") if policy.backend == "onnx" => std::fs::File::open(path)
+            .map(|_| ())
+            .map_err(|e| at(format!("model file {}: {e}", path.display()))),
+        _ => {
+            let cfg = tacdiff_diffusion_model::check_model_file(path)
+                .map_err(|e| at(format!("model {}: {e}", path.display())))?;
+            // What the native backend refuses when it is built.
+            if policy.backend == "native" && (cfg.input_width() != 36 || cfg.obs_dim != 18) {
+                return Err(at(format!(
+                    "model {}: input width {} ({} x {}), the policy feeds 36 (18 x 2)",
+                    path.display(),
+                    cfg.input_width(),
+                    cfg.obs_dim,
+                    cfg.n_obs
+                )));
+            }
+            if policy.backend == "native" && cfg.action_dim != 6 {
+                return Err(at(format!(
+                    "model {}: action width {}, the policy needs 6",
+                    path.display(),
+                    cfg.action_dim
+                )));
+            }
+            Ok(())
+        }
+    }
+}
+
 /// Checks one task: everything `run` checks before the first tick, without building the plugins.
 /// Returns what was left unchecked (warnings).
 fn check_task(
@@ -60,7 +116,13 @@ fn check_task(
     options: &LoadOptions,
 ) -> Result<Vec<Diagnostic>, Diagnostics> {
     let task = load_task_with_options(path, &[], registry, options)?;
-    check_object(&task)?;
+    let mut d = Diagnostics::default();
+    for check in [check_object(&task), check_model(&task)] {
+        if let Err(e) = check {
+            d.extend(e);
+        }
+    }
+    d.into_result()?;
     Ok(task.warnings)
 }
 

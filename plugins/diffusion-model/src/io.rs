@@ -56,48 +56,7 @@ impl Model {
         config: Option<(&str, &str)>,
         origin: &str,
     ) -> Result<Self, ModelError> {
-        let corrupt = |reason: String| ModelError::Corrupt { path: origin.to_string(), reason };
-        let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| corrupt(format!("{e:?}")))?;
-        let st = SafeTensors::deserialize(bytes).map_err(|e| corrupt(format!("{e:?}")))?;
-        let cfg = match config {
-            Some((text, from)) => ModelConfig::from_json(text, from)?,
-            None => {
-                let text =
-                    meta.metadata().as_ref().and_then(|m| m.get(CONFIG_METADATA_KEY)).ok_or_else(|| {
-                        ModelError::Config(format!(
-                            "{origin}: no config: neither {} nor metadata key `{CONFIG_METADATA_KEY}`",
-                            config_path(Path::new(origin)).display()
-                        ))
-                    })?;
-                ModelConfig::from_json(text, &format!("{origin} (metadata)"))?
-            }
-        };
-        // A model whose observation input is not as wide as the config says is reported as such.
-        if let Some(shape) = st.tensor("x_embed_nn.0.weight").ok().map(|v| v.shape().to_vec())
-            && shape.len() == 2
-            && shape[1] != cfg.obs_dim
-        {
-            return Err(ModelError::Config(format!(
-                "{origin}: the observation embedding takes {} values per observation ({} inputs), the config says {} ({} inputs)",
-                shape[1],
-                shape[1] * cfg.n_obs,
-                cfg.obs_dim,
-                cfg.input_width()
-            )));
-        }
-        // Every tensor the config implies must be in the file with that exact shape before any
-        // memory is set aside for the model, so a config that disagrees with its weights is a
-        // clear error, not a large allocation.
-        for spec in crate::layout::tensor_specs(&cfg) {
-            let view = st.tensor(&spec.name).map_err(|_| ModelError::MissingWeight(spec.name.clone()))?;
-            if view.shape() != spec.shape.as_slice() {
-                return Err(ModelError::Shape {
-                    name: spec.name.clone(),
-                    found: view.shape().to_vec(),
-                    expected: spec.shape.clone(),
-                });
-            }
-        }
+        let (cfg, st) = checked(bytes, config, origin)?;
         let mut tensors = BTreeMap::new();
         for (name, view) in st.iter() {
             if name.ends_with("num_batches_tracked") {
@@ -141,6 +100,78 @@ impl Model {
         let cfg = config_path(path);
         std::fs::write(&cfg, self.config.to_json() + "\n").map_err(|e| io_err(&cfg, e))
     }
+}
+
+/// The config of `path` (safetensors) and of the file beside it, checked against the weights'
+/// header (every tensor the config implies present with its shape, F32) as [`Model::load`] does,
+/// without building the model.
+pub fn check_model_file(path: &Path) -> Result<ModelConfig, ModelError> {
+    let bytes = read_model_file(path)?;
+    let cfg_path = config_path(path);
+    let json = match tacdiff_core::files::read_text(&cfg_path) {
+        Ok(text) => Some((text, cfg_path.display().to_string())),
+        Err(e) if e.not_found => None,
+        Err(e) => return Err(read_err(&cfg_path, e)),
+    };
+    let origin = path.display().to_string();
+    let (cfg, st) = checked(&bytes, json.as_ref().map(|(t, p)| (t.as_str(), p.as_str())), &origin)?;
+    if let Some((name, view)) =
+        st.iter().find(|(n, v)| !n.ends_with("num_batches_tracked") && v.dtype() != Dtype::F32)
+    {
+        return Err(ModelError::Dtype { name: name.to_string(), dtype: format!("{:?}", view.dtype()) });
+    }
+    Ok(cfg)
+}
+
+/// The header parsed, the config read and checked against the tensors' shapes.
+fn checked<'a>(
+    bytes: &'a [u8],
+    config: Option<(&str, &str)>,
+    origin: &str,
+) -> Result<(ModelConfig, SafeTensors<'a>), ModelError> {
+    let corrupt = |reason: String| ModelError::Corrupt { path: origin.to_string(), reason };
+    let (_, meta) = SafeTensors::read_metadata(bytes).map_err(|e| corrupt(format!("{e:?}")))?;
+    let st = SafeTensors::deserialize(bytes).map_err(|e| corrupt(format!("{e:?}")))?;
+    let cfg = match config {
+        Some((text, from)) => ModelConfig::from_json(text, from)?,
+        None => {
+            let text =
+                meta.metadata().as_ref().and_then(|m| m.get(CONFIG_METADATA_KEY)).ok_or_else(|| {
+                    ModelError::Config(format!(
+                        "{origin}: no config: neither {} nor metadata key `{CONFIG_METADATA_KEY}`",
+                        config_path(Path::new(origin)).display()
+                    ))
+                })?;
+            ModelConfig::from_json(text, &format!("{origin} (metadata)"))?
+        }
+    };
+    // A model whose observation input is not as wide as the config says is reported as such.
+    if let Some(shape) = st.tensor("x_embed_nn.0.weight").ok().map(|v| v.shape().to_vec())
+        && shape.len() == 2
+        && shape[1] != cfg.obs_dim
+    {
+        return Err(ModelError::Config(format!(
+            "{origin}: the observation embedding takes {} values per observation ({} inputs), the config says {} ({} inputs)",
+            shape[1],
+            shape[1] * cfg.n_obs,
+            cfg.obs_dim,
+            cfg.input_width()
+        )));
+    }
+    // Every tensor the config implies must be in the file with that exact shape before any
+    // memory is set aside for the model, so a config that disagrees with its weights is a
+    // clear error, not a large allocation.
+    for spec in crate::layout::tensor_specs(&cfg) {
+        let view = st.tensor(&spec.name).map_err(|_| ModelError::MissingWeight(spec.name.clone()))?;
+        if view.shape() != spec.shape.as_slice() {
+            return Err(ModelError::Shape {
+                name: spec.name.clone(),
+                found: view.shape().to_vec(),
+                expected: spec.shape.clone(),
+            });
+        }
+    }
+    Ok((cfg, st))
 }
 
 #[cfg(test)]

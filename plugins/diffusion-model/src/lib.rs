@@ -34,6 +34,6 @@ mod schedule;
 pub use config::ModelConfig;
 pub use error::ModelError;
 pub use forward::gelu;
-pub use io::{CONFIG_METADATA_KEY, config_path, read_model_file};
+pub use io::{CONFIG_METADATA_KEY, check_model_file, config_path, read_model_file};
 pub use model::{BatchNorm, Linear, Model, Normalisation};
 pub use schedule::{Schedule, StepCoefficients};
