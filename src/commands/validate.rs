@@ -4,10 +4,10 @@ use super::report;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use tacdiff_core::diag::{Diagnostics, file_error};
+use tacdiff_core::diag::{Diagnostic, Diagnostics, file_error};
 use tacdiff_core::params::ExprContext;
 use tacdiff_core::script::{ScriptEngine, ScriptLimits, Signals};
-use tacdiff_core::task::load_task;
+use tacdiff_core::task::{LoadOptions, load_task_with_options};
 use tacdiff_core::tree::{TreeRuntime, load_tree};
 
 /// Whether a YAML file is a tree (has a top-level `root`) rather than a task.
@@ -52,19 +52,111 @@ fn check_object(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics
     }
 }
 
-pub fn run(files: &[PathBuf]) -> ExitCode {
-    let (mut registry, _) = crate::registry::registry();
+/// The model file a built-in policy backend names (`policy.params.model`) exists and its header
+/// loads, as the backend's constructor checks it when `run` builds the policy (without building
+/// it): safetensors weights with their config and shapes, ONNX graphs a readable file.
+fn check_model(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics> {
+    let (Some(policy), Some(params)) = (&task.spec.policy, &task.policy_params) else {
+        return Ok(());
+    };
+    if !["native", "onnx", "torch"].contains(&policy.backend.as_str()) {
+        return Ok(());
+    }
+    let model = params.text("model");
+    if model.is_empty() {
+        return Ok(());
+    }
+    let path = Path::new(model);
+    let at = |message: String| -> Diagnostics {
+        let text = tacdiff_core::files::read_text(&task.path).unwrap_or_default();
+        let map = tacdiff_core::diag::SourceMap::new(&task.path, &text);
+        map.error("policy.params.model", message).into()
+    };
+    if let Err(e) = tacdiff_core::files::check_regular(path, tacdiff_core::files::MODEL_FILE_MAX_BYTES) {
+        return Err(at(if e.not_found {
+            format!("model file {} not found", path.display())
+        } else {
+            format!("model file {}: {e}", path.display())
+        }));
+    }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("onnx") if policy.backend == "onnx" => std::fs::File::open(path)
+            .map(|_| ())
+            .map_err(|e| at(format!("model file {}: {e}", path.display()))),
+        _ => {
+            let cfg = tacdiff_diffusion_model::check_model_file(path)
+                .map_err(|e| at(format!("model {}: {e}", path.display())))?;
+            // What the native backend refuses when it is built.
+            if policy.backend == "native" && (cfg.input_width() != 36 || cfg.obs_dim != 18) {
+                return Err(at(format!(
+                    "model {}: input width {} ({} x {}), the policy feeds 36 (18 x 2)",
+                    path.display(),
+                    cfg.input_width(),
+                    cfg.obs_dim,
+                    cfg.n_obs
+                )));
+            }
+            if policy.backend == "native" && cfg.action_dim != 6 {
+                return Err(at(format!(
+                    "model {}: action width {}, the policy needs 6",
+                    path.display(),
+                    cfg.action_dim
+                )));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Checks one task: everything `run` checks before the first tick, without building the plugins.
+/// Returns what was left unchecked (warnings).
+fn check_task(
+    path: &Path,
+    registry: &mut tacdiff_core::plugin::Registry,
+    options: &LoadOptions,
+) -> Result<Vec<Diagnostic>, Diagnostics> {
+    let task = load_task_with_options(path, &[], registry, options)?;
+    let mut d = Diagnostics::default();
+    for check in [check_object(&task), check_model(&task)] {
+        if let Err(e) = check {
+            d.extend(e);
+        }
+    }
+    d.into_result()?;
+    Ok(task.warnings)
+}
+
+/// `tacdiff validate FILES [--load-plugins]`.
+pub fn run(files: &[PathBuf], load_plugins: bool) -> ExitCode {
+    let (mut registry, options) = if load_plugins {
+        let (registry, errors) = crate::registry::registry();
+        for e in errors {
+            eprintln!("warning: {e}");
+        }
+        (registry, LoadOptions::default())
+    } else {
+        // Nothing external is opened: a library's initialisers are its own code.
+        let unloaded = tacdiff_core::plugin::discoverable();
+        (crate::registry::builtin(), LoadOptions { load_plugins: false, unloaded_libraries: unloaded })
+    };
     let mut all = Diagnostics::default();
     for f in files {
         let result = if !f.exists() {
             Err(file_error(f, "no such file").into())
         } else if is_tree_file(f) {
-            check_tree(f, &registry).map(|_| ())
+            check_tree(f, &registry).map(|_| Vec::new())
         } else {
-            load_task(f, &[], &mut registry).and_then(|t| check_object(&t))
+            check_task(f, &mut registry, &options)
         };
         match result {
-            Ok(()) => println!("{}: ok", f.display()),
+            Ok(warnings) if warnings.is_empty() => println!("{}: ok", f.display()),
+            Ok(warnings) => {
+                for w in &warnings {
+                    eprintln!("{}:{}:{}: warning: {}", w.file.display(), w.line, w.col, w.message);
+                }
+                let n = warnings.len();
+                println!("{}: ok ({n} plugin{} not checked)", f.display(), if n == 1 { "" } else { "s" });
+            }
             Err(d) => all.extend(d),
         }
     }

@@ -109,7 +109,8 @@ impl Peaks {
         self.contact_force_n = self.contact_force_n.max(o.contact_force_n);
         self.contact_torque_nm = self.contact_torque_nm.max(o.contact_torque_nm);
         self.sustained_contact_force_n = self.sustained_contact_force_n.max(o.sustained_contact_force_n);
-        self.sustained_contact_torque_nm = self.sustained_contact_torque_nm.max(o.sustained_contact_torque_nm);
+        self.sustained_contact_torque_nm =
+            self.sustained_contact_torque_nm.max(o.sustained_contact_torque_nm);
     }
 }
 
@@ -169,7 +170,11 @@ impl Monitor {
             && box_m.is_finite()
             && s.q.iter().chain(s.dq.iter()).chain(s.tau_measured.iter()).all(|x| x.is_finite());
         if !finite {
-            return Err(Trip::Fault(Fault::Unphysical { quantity: "measured state", value: f64::NAN, bound: 0.0 }));
+            return Err(Trip::Fault(Fault::Unphysical {
+                quantity: "measured state",
+                value: f64::NAN,
+                bound: 0.0,
+            }));
         }
         let f_sustained = self.force.push(f);
         let t_sustained = self.torque.push(t);
@@ -275,10 +280,23 @@ fn nonfinite(source: Source, axis: Option<u8>, time_s: f64) -> Violation {
     Violation { limit: Limit::NonFinite, source, axis, value: f64::NAN, bound: 0.0, time_s }
 }
 
-fn per_axis(v: &Wrench, bound: &[f64; 6], limit: Limit, source: Source, time_s: f64) -> Result<(), Violation> {
+fn per_axis(
+    v: &Wrench,
+    bound: &[f64; 6],
+    limit: Limit,
+    source: Source,
+    time_s: f64,
+) -> Result<(), Violation> {
     for i in 0..6 {
         if v[i].abs() > bound[i] {
-            return Err(Violation { limit, source, axis: Some(i as u8), value: v[i], bound: bound[i], time_s });
+            return Err(Violation {
+                limit,
+                source,
+                axis: Some(i as u8),
+                value: v[i],
+                bound: bound[i],
+                time_s,
+            });
         }
     }
     Ok(())
