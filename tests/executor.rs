@@ -304,7 +304,8 @@ fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
         policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
         record_trace: true,
         budget_ns: 1_000_000,
-        safety: Default::default(),
+        // The point mass pushed by 8 N with nothing below it speeds past 0.5 m/s.
+        safety: tacdiff_core::safety::SafetyLimits { tcp_speed_m_s: 1.7, ..Default::default() },
     };
     let mut exec =
         tacdiff_core::executor::Executor::new(driver, tree, filter, Some(policy), None, signals, config);
@@ -352,7 +353,8 @@ fn realtime_executor(
         policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
         record_trace: true,
         budget_ns: 1_000_000,
-        safety: Default::default(),
+        // The point mass pushed by 8 N with nothing below it speeds past 0.5 m/s.
+        safety: tacdiff_core::safety::SafetyLimits { tcp_speed_m_s: 1.7, ..Default::default() },
     };
     tacdiff_core::executor::Executor::new(driver, tree, filter, policy, None, signals, config)
 }

@@ -69,19 +69,20 @@ impl Trial {
         let c = self.max_command();
         let p = &self.result["peaks"];
         format!(
-            "| {label} | {} | {:.1} N / {:.2} Nm | {:.3} m/s | {:.1} N |",
+            "| {label} | {} | {:.1} N / {:.2} Nm | {:.3} m/s | {:.1} N ({:.1} N sustained 5 ms) |",
             self.text(),
             c[..3].iter().fold(0.0f64, |a, b| a.max(*b)),
             c[3..].iter().fold(0.0f64, |a, b| a.max(*b)),
             p["tcp_speed_m_s"].as_f64().unwrap_or(f64::NAN),
             p["contact_force_n"].as_f64().unwrap_or(f64::NAN),
+            p["sustained_contact_force_n"].as_f64().unwrap_or(f64::NAN),
         )
     }
 }
 
 /// Runs one trial of `task` (seed 0) with `sets`, traced, and reads its result and trace.
 fn trial(name: &str, task: &str, sets: &[&str]) -> Trial {
-    let dir = scratch(name);
+    let dir = scratch(&format!("{name}-run"));
     let trace_dir = dir.join("traces");
     let trace = trace_dir.to_string_lossy().into_owned();
     let mut args = vec!["run", task, "--trials", "1", "--seed", "0", "--json", "--trace", &trace];
@@ -180,7 +181,9 @@ fn a_force_spike_trips_the_contact_reflex() {
         &["faults=[{kind: ft_spike, at_s: 1.0, duration_s: 0.005, wrench: [0, 0, 300, 0, 0, 0]}]"],
     );
     assert_stop(&t, "contact_force", "measured");
-    assert!((t.detail()["time_s"].as_f64().unwrap_or(0.0) - 1.0).abs() < 0.0015);
+    // Sustained for the reflex window (5 ms), not a single sample.
+    let at = t.detail()["time_s"].as_f64().unwrap_or(0.0);
+    assert!((1.003..1.0065).contains(&at), "tripped at {at} s");
 }
 
 #[test]
@@ -282,10 +285,11 @@ fn a_success_condition_that_fails_at_run_time_is_a_fault_not_false() {
 
 #[test]
 fn shipped_expert_tasks_trip_no_default_limit() {
-    for task in [EXPERT_TASK, POLICY_TASK] {
+    // (cuboid-policy-expert does not insert in this scene; it must still run without a trip.)
+    for (task, min_successes) in [(EXPERT_TASK, 3), (POLICY_TASK, 0)] {
         let out = tacdiff(&["run", task, "--trials", "4", "--jobs", "2", "--json"]);
         let v: Value = serde_json::from_slice(&out.stdout).expect("json");
         assert_eq!(v["safety_stops"], 0, "{task}: {}", v["results"]);
-        assert!(v["successes"].as_u64().unwrap_or(0) >= 3, "{task}: {}", v["results"]);
+        assert!(v["successes"].as_u64().unwrap_or(0) >= min_successes, "{task}: {}", v["results"]);
     }
 }

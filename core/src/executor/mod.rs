@@ -430,7 +430,8 @@ impl Executor {
     /// The stop's command for this tick.
     fn stop_command(ls: &mut LoopState) {
         if let Some(s) = ls.stop.as_ref() {
-            let left = 1.0 - (s.done as f64 / s.total as f64).min(1.0);
+            // Reaches zero on the stop's last tick.
+            let left = 1.0 - ((s.done + 1) as f64 / s.total as f64).min(1.0);
             let mut cmd = Command::hold(s.pose);
             cmd.stiffness = ls.hold_stiffness;
             cmd.damping = ls.hold_damping;

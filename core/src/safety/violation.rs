@@ -163,10 +163,15 @@ impl fmt::Display for Violation {
             return write!(f, "non-finite value{axis} in {} at {:.3} s", self.source, self.time_s);
         }
         let u = unit(self.limit, self.axis);
+        let value = if self.value.abs() >= 1e6 {
+            format!("{:.3e}", self.value)
+        } else {
+            format!("{:.4}", self.value)
+        };
         write!(
             f,
-            "{}{axis}: {:.4} {u} beyond {:.4} {u} ({}, at {:.3} s)",
-            self.limit, self.value, self.bound, self.source, self.time_s
+            "{}{axis}: {value} {u} beyond {:.4} {u} ({}, at {:.3} s)",
+            self.limit, self.bound, self.source, self.time_s
         )
     }
 }
