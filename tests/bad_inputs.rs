@@ -5,24 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn tacdiff(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tacdiff"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("TACDIFF_PLUGIN_PATH")
-        .output()
-        .expect("tacdiff runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+mod common;
+use common::{tacdiff, text};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tacdiff-bad-inputs-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch folder");
-    d
+    common::scratch("bad-inputs", name)
 }
 
 const TASK: &str = "trees/tasks/point-mass-expert.yaml";

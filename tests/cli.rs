@@ -2,20 +2,10 @@
 //! graphs, and the generated reference.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn tacdiff(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tacdiff"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("TACDIFF_PLUGIN_PATH")
-        .output()
-        .expect("tacdiff runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+mod common;
+use common::{tacdiff, text};
 
 #[test]
 fn every_bad_input_file_gets_its_expected_error_line() {

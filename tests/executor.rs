@@ -277,38 +277,14 @@ impl tacdiff_core::driver::RobotDriver for Paced {
 
 #[test]
 fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
-    use tacdiff_core::driver::DriverFactory;
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let mut reg = registry(&calls);
-    let body = diffusion_task_with_tree(POLICY_ONLY).replace("time_limit_s: 3", "time_limit_s: 0.3");
-    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
-    let ctx = tacdiff_core::driver::DriverContext { object_file: None, hole: task.hole, seed: 0 };
-    let inner =
-        tacdiff_driver_point_mass::PointMassFactory.create(&task.driver_params, &ctx).expect("driver");
-    let mut info = inner.info().clone();
-    info.simulated = false;
-    let driver = Box::new(Paced { inner, info, next: None });
-    let policy = reg
-        .policy("push")
-        .expect("push policy")
-        .create(task.policy_params.as_ref().expect("params"))
-        .expect("policy");
-    let filter = reg.filter("ds").expect("ds").create(&task.filter_params).expect("filter");
-    let signals = Arc::new(tacdiff_core::script::Signals::default());
-    let engine = tacdiff_core::script::ScriptEngine::new(signals.clone(), Default::default());
-    let tree = tacdiff_core::tree::TreeRuntime::build(task.tree.clone(), &reg, &engine).expect("tree");
-    let config = tacdiff_core::executor::ExecutorConfig {
-        time_limit_s: 0.3,
-        hole: task.hole,
-        success: task.spec.success.clone(),
-        policy_timing: tacdiff_core::executor::PolicyTiming::Measured,
-        record_trace: true,
-        budget_ns: 1_000_000,
-        // The point mass pushed by 8 N with nothing below it speeds past 0.5 m/s.
-        safety: tacdiff_core::safety::SafetyLimits { tcp_speed_m_s: 1.7, ..Default::default() },
-    };
-    let mut exec =
-        tacdiff_core::executor::Executor::new(driver, tree, filter, Some(policy), None, signals, config);
+    use tacdiff_core::filter::FilterFactory;
+    let filter = tacdiff_filter_ds::DynamicSystemFilterFactory
+        .create(&tacdiff_core::params::Params::defaults(
+            tacdiff_filter_ds::DynamicSystemFilterFactory.params(),
+        ))
+        .expect("filter");
+    let mut exec = realtime_executor(&calls, filter, &[], 0.3);
     let started = std::time::Instant::now();
     let out = exec.run_trial(0).expect("runs");
     let wall = started.elapsed().as_secs_f64();
@@ -325,14 +301,14 @@ fn on_a_real_time_driver_the_policy_runs_on_its_own_thread() {
 
 /// An executor on the paced (real-time) point mass, built by hand like a real robot's.
 fn realtime_executor(
+    calls: &Arc<std::sync::atomic::AtomicU64>,
     filter: Box<dyn tacdiff_core::filter::Filter>,
     faults: &[tacdiff_core::safety::inject::FaultSpec],
     time_limit_s: f64,
 ) -> tacdiff_core::executor::Executor {
     use tacdiff_core::driver::DriverFactory;
     use tacdiff_core::safety::inject::{Plugins, inject};
-    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let mut reg = registry(&calls);
+    let mut reg = registry(calls);
     let body = diffusion_task_with_tree(POLICY_ONLY);
     let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
     let ctx = tacdiff_core::driver::DriverContext { object_file: None, hole: task.hole, seed: 0 };
@@ -365,7 +341,8 @@ fn in_real_time_a_policy_that_stops_answering_trips_the_action_age_limit() {
     let stall =
         FaultSpec { kind: FaultKind::PolicyStall, at_s: 0.1, duration_s: None, wrench: None, factor: None };
     let filter = Box::new(tacdiff_filter_hold::HoldFilter);
-    let mut exec = realtime_executor(filter, &[stall], 2.0);
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut exec = realtime_executor(&calls, filter, &[stall], 2.0);
     let out = exec.run_trial(0).expect("runs");
     match &out.reason {
         EndReason::Fault(tacdiff_core::safety::Fault::ActionStale { age_s }) => {
@@ -396,7 +373,8 @@ impl tacdiff_core::filter::Filter for SlowFilter {
 
 #[test]
 fn in_real_time_overruns_in_a_row_stop_the_task() {
-    let mut exec = realtime_executor(Box::new(SlowFilter(2)), &[], 2.0);
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut exec = realtime_executor(&calls, Box::new(SlowFilter(2)), &[], 2.0);
     let out = exec.run_trial(0).expect("runs");
     assert_eq!(
         out.reason,

@@ -6,28 +6,14 @@
 //! speed, max contact force).
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 use tacdiff_core::safety::{DEFAULT_FEED_FORWARD, DEFAULT_WRENCH};
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn tacdiff(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tacdiff"))
-        .args(args)
-        .current_dir(root())
-        .env_remove("TACDIFF_PLUGIN_PATH")
-        .output()
-        .expect("tacdiff runs")
-}
+mod common;
+use common::{root, tacdiff};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tacdiff-safety-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+    common::scratch("safety", name)
 }
 
 /// One trial's result and its trace.
