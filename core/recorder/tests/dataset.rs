@@ -124,6 +124,27 @@ fn collect_writes_the_lerobot_layout_and_the_values_of_the_trace() {
     assert_eq!(s0.from_index, Some(s.episodes[0].length + s.episodes[1].length));
 }
 
+/// Opens a dataset writer in `dir` and appends the task's first two episodes (left open, as a
+/// crash would leave it).
+fn stage_two(task: &tacdiff_core::task::LoadedTask, dir: &Path) -> LeRobotWriter {
+    let meta = DatasetMeta { identity: identity_for(task, None), data_file_size_mb: 100.0 };
+    let mut w = LeRobotWriter::open(dir, meta).unwrap();
+    let mut exec = task.build_executor(&registry(), true).unwrap();
+    for k in 0..2 {
+        let o = exec.run_trial(task.spec.seed + k).unwrap();
+        let reason = format!("{:?}", o.reason);
+        w.append_episode(&EpisodeInput {
+            trace: exec.trace(),
+            seed: o.seed,
+            success: o.success,
+            reason: &reason,
+            duration_s: o.time_s,
+        })
+        .unwrap();
+    }
+    w
+}
+
 #[test]
 fn a_crash_loses_only_the_episode_in_progress_and_a_rerun_resumes() {
     let task = task();
@@ -131,23 +152,9 @@ fn a_crash_loses_only_the_episode_in_progress_and_a_rerun_resumes() {
     // Collect 3 episodes, but "crash" after writing 2: the writer is dropped without finishing,
     // and a half-written file of the third is left behind.
     {
-        let meta = DatasetMeta { identity: identity_for(&task, None), data_file_size_mb: 100.0 };
-        let mut w = LeRobotWriter::open(&dir, meta).unwrap();
-        let mut exec = task.build_executor(&registry(), true).unwrap();
-        for k in 0..2 {
-            let o = exec.run_trial(task.spec.seed + k).unwrap();
-            let reason = format!("{:?}", o.reason);
-            w.append_episode(&EpisodeInput {
-                trace: exec.trace(),
-                seed: o.seed,
-                success: o.success,
-                reason: &reason,
-                duration_s: o.time_s,
-            })
-            .unwrap();
-        }
+        let _w = stage_two(&task, &dir);
         std::fs::write(dir.join(".staging/episode-000002.parquet.tmp"), b"PAR1 partial").unwrap();
-        // `w` drops here: the open data file stays a partial `.tmp`.
+        // `_w` drops here: the open data file stays a partial `.tmp`.
     }
     assert!(dir.join("data/chunk-000/file-000.parquet.tmp").is_file());
     assert!(!dir.join("data/chunk-000/file-000.parquet").exists());
@@ -299,23 +306,7 @@ fn a_rerun_with_other_settings_after_a_crash_keeps_the_staged_episodes() {
     let task = task();
     let dir = scratch("changed-settings");
     // "Crash" after staging 2 episodes.
-    {
-        let meta = DatasetMeta { identity: identity_for(&task, None), data_file_size_mb: 100.0 };
-        let mut w = LeRobotWriter::open(&dir, meta).unwrap();
-        let mut exec = task.build_executor(&registry(), true).unwrap();
-        for k in 0..2 {
-            let o = exec.run_trial(task.spec.seed + k).unwrap();
-            let reason = format!("{:?}", o.reason);
-            w.append_episode(&EpisodeInput {
-                trace: exec.trace(),
-                seed: o.seed,
-                success: o.success,
-                reason: &reason,
-                duration_s: o.time_s,
-            })
-            .unwrap();
-        }
-    }
+    drop(stage_two(&task, &dir));
     let staged = |d: &Path| std::fs::read_dir(d.join(".staging")).map(|r| r.count()).unwrap_or(0);
     assert_eq!(staged(&dir), 2);
     // The same task with a changed time limit: refused, saying what differs and what to do.

@@ -32,16 +32,24 @@ pub fn read_model_file(path: &Path) -> Result<Vec<u8>, ModelError> {
         .map_err(|e| read_err(path, e))
 }
 
+/// The weights file's bytes and, when present, the text and name of the model.json beside it.
+type WeightsAndConfig = (Vec<u8>, Option<(String, String)>);
+
+fn read_with_config(path: &Path) -> Result<WeightsAndConfig, ModelError> {
+    let bytes = read_model_file(path)?;
+    let cfg_path = config_path(path);
+    let json = match tacdiff_core::files::read_text(&cfg_path) {
+        Ok(text) => Some((text, cfg_path.display().to_string())),
+        Err(e) if e.not_found => None,
+        Err(e) => return Err(read_err(&cfg_path, e)),
+    };
+    Ok((bytes, json))
+}
+
 impl Model {
     /// Loads `path` (safetensors) and its config.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
-        let bytes = read_model_file(path)?;
-        let cfg_path = config_path(path);
-        let json = match tacdiff_core::files::read_text(&cfg_path) {
-            Ok(text) => Some((text, cfg_path.display().to_string())),
-            Err(e) if e.not_found => None,
-            Err(e) => return Err(read_err(&cfg_path, e)),
-        };
+        let (bytes, json) = read_with_config(path)?;
         Self::from_safetensors_bytes(
             &bytes,
             json.as_ref().map(|(t, p)| (t.as_str(), p.as_str())),
@@ -106,13 +114,7 @@ impl Model {
 /// header (every tensor the config implies present with its shape, F32) as [`Model::load`] does,
 /// without building the model.
 pub fn check_model_file(path: &Path) -> Result<ModelConfig, ModelError> {
-    let bytes = read_model_file(path)?;
-    let cfg_path = config_path(path);
-    let json = match tacdiff_core::files::read_text(&cfg_path) {
-        Ok(text) => Some((text, cfg_path.display().to_string())),
-        Err(e) if e.not_found => None,
-        Err(e) => return Err(read_err(&cfg_path, e)),
-    };
+    let (bytes, json) = read_with_config(path)?;
     let origin = path.display().to_string();
     let (cfg, st) = checked(&bytes, json.as_ref().map(|(t, p)| (t.as_str(), p.as_str())), &origin)?;
     if let Some((name, view)) =
