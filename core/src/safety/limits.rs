@@ -59,7 +59,7 @@ impl Default for SafetyLimits {
             stiffness: [5000.0, 5000.0, 5000.0, 1000.0, 1000.0, 1000.0],
             damping: [1000.0, 1000.0, 1000.0, 100.0, 100.0, 100.0],
             tcp_speed_m_s: 0.5,
-            tcp_angular_speed_rad_s: 1.5,
+            tcp_angular_speed_rad_s: 2.0,
             workspace_m: 0.3,
             contact_force_n: DEFAULT_CONTACT_FORCE_N,
             contact_torque_nm: DEFAULT_CONTACT_TORQUE_NM,
@@ -76,7 +76,7 @@ impl Default for SafetyLimits {
 /// Default feed-forward limit [N x3, Nm x3].
 pub const DEFAULT_FEED_FORWARD: [f64; 6] = [60.0, 60.0, 60.0, 15.0, 15.0, 15.0];
 /// Default commanded-wrench limit [N x3, Nm x3].
-pub const DEFAULT_WRENCH: [f64; 6] = [60.0, 60.0, 60.0, 30.0, 30.0, 30.0];
+pub const DEFAULT_WRENCH: [f64; 6] = [60.0, 60.0, 60.0, 45.0, 45.0, 45.0];
 /// Default contact-force reflex [N].
 pub const DEFAULT_CONTACT_FORCE_N: f64 = 150.0;
 /// Default contact-torque reflex [Nm].

@@ -58,7 +58,7 @@ pub const TASK_SCHEMA: &[SchemaRow] = &[
     (
         "safety.wrench",
         "6 numbers N, Nm",
-        "[60, 60, 60, 30, 30, 30]",
+        "[60, 60, 60, 45, 45, 45]",
         "|F_cmd| limit per axis: the whole commanded wrench (F_ff + spring + damper), clamped and stopping",
     ),
     (
@@ -74,7 +74,7 @@ pub const TASK_SCHEMA: &[SchemaRow] = &[
         "largest damping a command may ask for",
     ),
     ("safety.tcp_speed_m_s", "number m/s", "0.5", "measured TCP speed limit"),
-    ("safety.tcp_angular_speed_rad_s", "number rad/s", "1.5", "measured TCP angular speed limit"),
+    ("safety.tcp_angular_speed_rad_s", "number rad/s", "2.0", "measured TCP angular speed limit"),
     (
         "safety.workspace_m",
         "number m",
