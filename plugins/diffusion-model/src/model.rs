@@ -260,8 +260,10 @@ impl Model {
         config: &ModelConfig,
         tensors: &BTreeMap<String, (Vec<usize>, Vec<f32>)>,
     ) -> Result<Self, ModelError> {
-        let mut m = Self::zeros(config)?;
+        config.validate()?;
         let specs = tensor_specs(config);
+        // Every tensor is checked before the model is allocated, so a config that asks for a huge
+        // network (hidden = 65536: 17 GB) is refused by the file's own tensors, not by an OOM.
         for spec in &specs {
             let (shape, data) =
                 tensors.get(&spec.name).ok_or_else(|| ModelError::MissingWeight(spec.name.clone()))?;
@@ -273,6 +275,11 @@ impl Model {
                     expected: spec.shape.clone(),
                 });
             }
+        }
+        let mut m = Self::zeros(config)?;
+        for spec in &specs {
+            let (_, data) =
+                tensors.get(&spec.name).ok_or_else(|| ModelError::MissingWeight(spec.name.clone()))?;
             if data.iter().any(|v| !v.is_finite()) {
                 return Err(ModelError::NonFinite(spec.name.clone()));
             }
