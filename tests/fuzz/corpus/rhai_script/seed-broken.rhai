@@ -1,0 +1,5 @@
+// a script with a syntax error on line 3
+fn tick(p) {
+    let x = ;
+    #{}
+}

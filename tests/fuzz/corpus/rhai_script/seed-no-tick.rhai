@@ -1,0 +1,2 @@
+// defines start but no tick
+fn start(p) { }
