@@ -53,7 +53,10 @@ fn floats(path: &Path, t: &TensorProto) -> Result<Vec<f32>, ModelError> {
             format!("initializer {} has data type {}, expected FLOAT (1)", t.name, t.data_type),
         ));
     }
-    let n: i64 = t.dims.iter().product();
+    let n = t.dims.iter().try_fold(1_i64, |n, d| n.checked_mul(*d));
+    let Some(n) = n.filter(|_| t.dims.iter().all(|d| *d >= 0)) else {
+        return Err(err(path, format!("initializer {} has dims {:?}", t.name, t.dims)));
+    };
     let v: Vec<f32> = if !t.raw_data.is_empty() {
         t.raw_data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
     } else {
@@ -140,8 +143,9 @@ pub fn import(path: &Path) -> Result<OnnxImport, ModelError> {
     let mut schedule_constants = Vec::new();
     for t in &g.initializer {
         if let Some(name) = t.name.strip_prefix(PREFIX) {
+            let data = floats(path, t)?;
             let dims: Vec<usize> = t.dims.iter().map(|d| *d as usize).collect();
-            tensors.insert(name.to_string(), (dims, floats(path, t)?));
+            tensors.insert(name.to_string(), (dims, data));
         } else if t.name.starts_with("onnx::Mul") && t.dims.is_empty() {
             schedule_constants.extend(floats(path, t)?);
         }
@@ -193,6 +197,9 @@ pub fn import(path: &Path) -> Result<OnnxImport, ModelError> {
     // beta_T and beta_2 from their square roots (the third and the third-last constants),
     // then beta_1 = b1 from the linear schedule.
     let round3 = |b: f64| {
+        if !(b.is_finite() && b > 0.0) {
+            return b; // refused by the config's check
+        }
         // The constants are f32: keep 3 significant digits (0.02, 1e-4).
         let k = 2 - b.abs().log10().floor() as i32;
         if k >= 0 {

@@ -142,6 +142,35 @@ fn tiny(hidden: usize, normalise: bool) -> Model {
     Model::random(&c, 7).unwrap()
 }
 
+/// Edits of a released-like graph that made `onnx::import` panic (overflow checks on): a zero
+/// schedule coefficient (`round3` of 0), initializer dims whose product overflows i64, and
+/// negative dims (cast to huge widths).
+fn onnx_regressions(released: &[u8]) {
+    use onnx_protobuf::ModelProto;
+    use protobuf::Message;
+    let edit = |name: &str, f: &dyn Fn(&mut onnx_protobuf::GraphProto)| {
+        let mut m = ModelProto::parse_from_bytes(released).unwrap();
+        f(m.graph.as_mut().unwrap());
+        let bytes = m.write_to_bytes().unwrap();
+        assert!(tacdiff_fuzz::onnx_model(&bytes).is_err(), "{name}");
+        let dir = here().join("corpus/onnx_model");
+        std::fs::write(dir.join(format!("crash-{name}.onnx")), bytes).unwrap();
+    };
+    edit("round3-zero-coefficient", &|g| {
+        let t = g.initializer.iter_mut().find(|t| t.name == "onnx::Mul_102").unwrap();
+        t.float_data = vec![0.0];
+    });
+    edit("dims-product-overflow", &|g| {
+        let t = g.initializer.iter_mut().find(|t| t.name == "nn_model.x_embed_nn.0.weight").unwrap();
+        t.dims = vec![1 << 32, 1 << 32];
+    });
+    edit("negative-dims", &|g| {
+        let t = g.initializer.iter_mut().find(|t| t.name == "nn_model.x_embed_nn.0.weight").unwrap();
+        t.dims = vec![-1, -1];
+        t.float_data = vec![0.5];
+    });
+}
+
 #[test]
 #[ignore = "writes the seed corpora; run by hand"]
 fn write_seeds() {
@@ -179,6 +208,9 @@ fn write_seeds() {
         let released = released_like(&m);
         tacdiff_fuzz::onnx_model(&released).unwrap();
         put("onnx_model", &format!("{name}-released-like.onnx"), &released);
+        if name == "h4" {
+            onnx_regressions(&released);
+        }
         if sampler.len() < 256 * 1024 {
             put("onnx_model", &format!("{name}-sampler.onnx"), &sampler);
         }
