@@ -123,6 +123,10 @@ impl Loader<'_> {
             }
             None
         };
+        if path.exists() && !path.is_file() {
+            // `subtree: /dev/zero` would be read without end.
+            return fail(self, format!("cannot read tree file {}: not a regular file", path.display()));
+        }
         let text = match std::fs::read_to_string(path) {
             Ok(t) => t,
             Err(e) => return fail(self, format!("cannot read tree file {}: {e}", path.display())),

@@ -1,0 +1,4 @@
+name: zero
+root:
+  sequence:
+    - subtree: /dev/zero
