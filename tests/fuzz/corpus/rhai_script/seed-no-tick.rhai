@@ -1,2 +1,0 @@
-// defines start but no tick
-fn start(p) { }
