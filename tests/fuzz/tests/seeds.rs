@@ -219,11 +219,9 @@ fn write_seeds() {
     // A config asking for the largest network it allows (hidden 65536, 17 GB of weights) beside a
     // weight file that holds nothing: refused as missing weights, before anything is allocated.
     let empty_st: Vec<u8> = [&2u64.to_le_bytes()[..], b"{}"].concat();
-    put(
-        "model_safetensors",
-        "huge-hidden",
-        &join2(ModelConfig::with_hidden(65536).to_json().as_bytes(), &empty_st),
-    );
+    let huge = join2(ModelConfig::with_hidden(65536).to_json().as_bytes(), &empty_st);
+    assert!(tacdiff_fuzz::model_safetensors(&huge).is_err());
+    std::fs::write(here().join("corpus/model_safetensors/regression-huge-hidden"), huge).unwrap();
 
     // A tiny dataset: two short point-mass expert episodes.
     let mut reg = tacdiff_fuzz::registry();
