@@ -7,8 +7,6 @@ use arrow_array::cast::AsArray;
 use arrow_array::types::{Float32Type, Float64Type, Int64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 use tacdiff_core::observation::OBSERVATION_LEN;
 
@@ -91,12 +89,8 @@ pub struct EpisodeFrames {
 }
 
 fn read_all(path: &Path) -> Result<Vec<RecordBatch>> {
-    let file = File::open(path).map_err(io(path))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(crate::error::pq(path))?
-        .with_batch_size(1 << 20)
-        .build()
-        .map_err(crate::error::pq(path))?;
+    let reader =
+        crate::writer::open_reader(path)?.with_batch_size(1 << 20).build().map_err(crate::error::pq(path))?;
     reader.map(|b| b.map_err(crate::error::arrow(path))).collect()
 }
 

@@ -232,11 +232,22 @@ pub(crate) fn footer(path: &Path) -> Result<(HashMap<String, String>, usize)> {
     Ok((kv, md.num_row_groups()))
 }
 
+/// Opens a Parquet file for reading, refusing a footer with a negative column chunk offset or
+/// size: parquet 60 asserts on those (`ColumnChunkMetaData::byte_range`) while reading.
+pub(crate) fn open_reader(path: &Path) -> Result<ParquetRecordBatchReaderBuilder<File>> {
+    let file = File::open(path).map_err(io(path))?;
+    let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(pq(path))?;
+    for c in b.metadata().row_groups().iter().flat_map(|rg| rg.columns()) {
+        if c.dictionary_page_offset().unwrap_or(c.data_page_offset()) < 0 || c.compressed_size() < 0 {
+            return Err(invalid(path, "corrupt Parquet footer: negative column chunk offset or size"));
+        }
+    }
+    Ok(b)
+}
+
 /// The batches of one row group.
 pub(crate) fn read_row_group(path: &Path, row_group: usize) -> Result<Vec<RecordBatch>> {
-    let file = File::open(path).map_err(io(path))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(pq(path))?
+    let reader = open_reader(path)?
         .with_row_groups(vec![row_group])
         .with_batch_size(1 << 20)
         .build()
