@@ -210,3 +210,13 @@ fn output_paths_are_checked_before_the_work() {
     );
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn run_reports_a_plugin_library_that_does_not_load_with_the_system_s_reason() {
+    // Before, `run` dropped the load error (`let _ = registry.load(..)`) and went on.
+    let out = tacdiff(&["run", "tests/bad-input/plugin-not-a-library.yaml", "--trials", "1"]);
+    let err = text(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("not-a-library.so") && err.contains("invalid ELF header"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -217,6 +217,9 @@ impl OnnxPolicy {
         let mut b = b.with_inter_threads(1).map_err(rt("inter-op threads"))?;
         let session = match src {
             Source::File(p) => {
+                // ONNX Runtime reads the file itself: a FIFO or a device would block it.
+                tacdiff_core::files::check_regular(p, tacdiff_core::files::MODEL_FILE_MAX_BYTES)
+                    .map_err(|e| OnnxError::Runtime(format!("{}: {e}", p.display())))?;
                 b.commit_from_file(p).map_err(|e| OnnxError::Runtime(format!("{}: {e}", p.display())))?
             }
             Source::Memory(bytes) => b.commit_from_memory(&bytes).map_err(rt("exported graph"))?,
