@@ -204,7 +204,7 @@ impl Executor {
             limits: TorqueLimits { torque: info.torque_limit, step: info.torque_rate_limit * info.period_s },
             add_gravity: !info.adds_gravity,
             period_s: info.period_s,
-            virtual_policy: VirtualPolicy::new(config.policy_timing),
+            virtual_policy: VirtualPolicy::new(config.policy_timing, info.period_s),
             realtime_policy: None,
             timer: TickTimer::new(config.budget_ns),
             monitor: Monitor::new(config.safety.clone(), &config.hole, info.period_s),

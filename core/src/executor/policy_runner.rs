@@ -5,6 +5,11 @@
 //!   (measured) or 1 / rate for a configured rate. The next inference starts at delivery with
 //!   the observation of that tick. Until then F_df holds its last value. With a configured rate
 //!   this reproduces the paper's frequency misalignment exactly and deterministically.
+//!   A configured rate at or above the control rate (1 / rate <= one control period) is the
+//!   exception: the action computed from the observation of tick k is used in tick k, so that
+//!   a 1 kHz policy is called once per tick and its first action acts on the first policy
+//!   tick. Delivering it at t + 1 / rate would apply every action one tick late and leave
+//!   F_df = 0 on the first tick, which a policy that answers every tick never asked for.
 //! - **Real time**: the policy runs on its own thread as fast as it can; the loop publishes the
 //!   latest observation and reads the latest action through lock-free slots.
 
@@ -52,6 +57,7 @@ pub enum PolicyStop {
 /// The virtual-time runner.
 pub struct VirtualPolicy {
     timing: PolicyTiming,
+    period_s: f64,
     pending: Option<(f64, Wrench)>,
     latest: Wrench,
     /// Inferences completed.
@@ -62,9 +68,16 @@ pub struct VirtualPolicy {
 }
 
 impl VirtualPolicy {
-    /// A runner with the given timing.
-    pub fn new(timing: PolicyTiming) -> Self {
-        Self { timing, pending: None, latest: Wrench::zeros(), inferences: 0, policy_ns: 0 }
+    /// A runner with the given timing beside a control loop of period `period_s` [s].
+    pub fn new(timing: PolicyTiming, period_s: f64) -> Self {
+        Self { timing, period_s, pending: None, latest: Wrench::zeros(), inferences: 0, policy_ns: 0 }
+    }
+
+    /// Whether an action is used in the tick whose observation it was computed from (a
+    /// configured rate at or above the control rate).
+    pub fn same_tick(&self) -> bool {
+        // 1e-9 s absorbs the rounding of 1 / rate against the period.
+        matches!(self.timing, PolicyTiming::RateHz(hz) if 1.0 / hz <= self.period_s + 1e-9)
     }
 
     /// New trial: nothing pending, F_df = 0.
@@ -109,7 +122,11 @@ impl VirtualPolicy {
                 PolicyTiming::RateHz(hz) => 1.0 / hz,
             };
             self.inferences += 1;
-            self.pending = Some((now_s + latency, to_wrench(&a)));
+            if self.same_tick() {
+                self.latest = to_wrench(&a);
+            } else {
+                self.pending = Some((now_s + latency, to_wrench(&a)));
+            }
         }
         Ok(self.latest)
     }
@@ -217,5 +234,48 @@ impl RealtimePolicy {
             std::thread::sleep(Duration::from_millis(1));
         }
         h.join().ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Answers with 1 + the first input value, so each action names the tick it was computed in.
+    struct Echo;
+
+    impl Policy for Echo {
+        fn reset(&mut self, _seed: u64) {}
+        fn act(&mut self, input: &PolicyInput) -> Result<[f32; 6], PluginError> {
+            Ok([1.0 + input[0], 0.0, 0.0, 0.0, 0.0, 0.0])
+        }
+    }
+
+    /// F_df x over ticks 0..n at `timing`, tick k observing the value k.
+    fn run(timing: PolicyTiming, n: usize) -> Vec<f64> {
+        let mut w = PolicyWorker::start(Box::new(Echo)).expect("worker starts");
+        let mut r = VirtualPolicy::new(timing, 1e-3);
+        r.reset();
+        let deadline = Duration::from_secs(5);
+        (0..n)
+            .map(|k| {
+                let mut input = [0.0; 36];
+                input[0] = k as f32;
+                r.tick(&mut w, deadline, k as f64 * 1e-3, &input).expect("acts")[0]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn at_the_control_rate_the_action_of_tick_k_is_used_in_tick_k() {
+        let f = run(PolicyTiming::RateHz(1000.0), 5);
+        assert_eq!(f, vec![1.0, 2.0, 3.0, 4.0, 5.0]);
+    }
+
+    #[test]
+    fn below_the_control_rate_an_action_arrives_one_latency_later() {
+        // 500 Hz: started at tick 0, delivered at tick 2; the next one starts at tick 2.
+        let f = run(PolicyTiming::RateHz(500.0), 7);
+        assert_eq!(f, vec![0.0, 0.0, 1.0, 1.0, 3.0, 3.0, 5.0]);
     }
 }
