@@ -29,7 +29,7 @@ use crate::driver::{DriverError, RobotDriver};
 use crate::filter::Filter;
 use crate::observation::{Observation, ObservationHistory};
 use crate::policy::Policy;
-use crate::primitive::{Status, TickContext};
+use crate::primitive::{Primitive, Status, TickContext};
 use crate::robot::{RobotModel, RobotState};
 use crate::safety::{Fault, Limit, Monitor, Peaks, SafetyLimits, Source, Trip, Violation};
 use crate::script::{Condition, SignalValues, Signals};
@@ -102,6 +102,15 @@ pub struct Executor {
     config: ExecutorConfig,
     loop_state: LoopState,
     trace: Trace,
+    equivalent: Option<Equivalent>,
+}
+
+/// The reference of the equivalent action: the policy primitive whose own command (set-point,
+/// impedance, zero feed-forward) the trial's commanded wrench is expressed against.
+struct Equivalent {
+    primitive: Box<dyn Primitive>,
+    command: Command,
+    started: bool,
 }
 
 /// State carried from tick to tick, preallocated.
@@ -226,7 +235,24 @@ impl Executor {
             config,
             loop_state,
             trace,
+            equivalent: None,
         }
+    }
+
+    /// Computes the equivalent action of every tick into the trace
+    /// ([`TraceRow::equivalent_action`]) against `reference`, a policy primitive (such as
+    /// `policy_insert`) built with the policy tree's parameters: a_eq = R_tcp^T (F_cmd -
+    /// F_ref), F_cmd the whole Cartesian wrench this trial sends (base frame), F_ref the wrench
+    /// the control law gives for the reference's command with zero feed-forward. A policy that
+    /// outputs a_eq under that primitive sends F_cmd again. The reference is ticked every tick
+    /// (started on the first), beside the tree, and never drives the robot; it must not
+    /// allocate in `tick` (policy_insert does not).
+    pub fn set_equivalent_reference(&mut self, reference: Box<dyn Primitive>) {
+        self.equivalent = Some(Equivalent {
+            primitive: reference,
+            command: Command::hold(Pose::identity()),
+            started: false,
+        });
     }
 
     /// The trace of the last trial (empty unless `record_trace`).
@@ -246,6 +272,9 @@ impl Executor {
         let judged_hole = setup.true_hole.unwrap_or(self.config.hole);
         self.tree.reset();
         self.trace.clear();
+        if let Some(eq) = self.equivalent.as_mut() {
+            eq.started = false;
+        }
         self.filter.reset(&Wrench::zeros());
         let simulated = self.driver.info().simulated;
         let mut early_end = None;
@@ -568,6 +597,42 @@ impl Executor {
             // exactly as the law computed it.
             f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
         }
+        let equivalent_action = match self.equivalent.as_mut() {
+            None => None,
+            Some(eq) => {
+                let ctx = TickContext {
+                    time_s,
+                    dt_s: ls.period_s,
+                    state: &ls.state,
+                    observation: &obs,
+                    hole: &self.config.hole,
+                    depth_m,
+                };
+                let mut ticked = if eq.started { Ok(()) } else { eq.primitive.start(&ctx) };
+                eq.started = true;
+                if ticked.is_ok() {
+                    ticked = eq.primitive.tick(&ctx, &mut eq.command).map(|_| ());
+                }
+                match ticked {
+                    Ok(()) => {
+                        let f_ref = cartesian_wrench(&LawInputs {
+                            state: &ls.state,
+                            model: &ls.model,
+                            command: &eq.command,
+                            feed_forward: &Wrench::zeros(),
+                            add_gravity: ls.add_gravity,
+                        });
+                        Some(rotate6(&r_tcp.matrix().transpose(), &(f_base - f_ref)).into())
+                    }
+                    Err(e) => {
+                        // A reference that cannot say its command ends the trial; its row holds
+                        // NaN, so a dataset never holds a made-up a_eq.
+                        Self::begin_stop(ls, EndReason::Error(format!("equivalent reference: {e}")));
+                        Some([f64::NAN; 6])
+                    }
+                }
+            }
+        };
         let mut tau = torques_from_wrench(&ls.model, &f_base, ls.add_gravity);
         ls.limits.apply(&mut tau, &ls.tau_prev);
         ls.tau_prev = tau;
@@ -583,6 +648,7 @@ impl Executor {
                 phase: if ls.stop.is_some() { "stop" } else { self.tree.active_phase() },
                 depth_m,
                 position_m: [p.x, p.y, p.z],
+                equivalent_action,
             });
         }
         let mut end = None;

@@ -24,6 +24,11 @@ pub struct TraceRow {
     pub depth_m: f64,
     /// TCP position in the base frame [m].
     pub position_m: [f64; 3],
+    /// The equivalent action a_eq, TCP frame [N, Nm], when the executor has a reference
+    /// ([`super::Executor::set_equivalent_reference`]): the feed-forward under which the
+    /// reference primitive's own spring-damper sends this tick's commanded wrench. NaN where
+    /// the reference failed.
+    pub equivalent_action: Option<[f64; 6]>,
 }
 
 /// All rows of a trial. Capacity is reserved before the loop; `push` never reallocates and
