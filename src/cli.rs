@@ -166,6 +166,12 @@ pub enum Command {
         /// Override a task field: KEY=VALUE with a dotted key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Also record the equivalent action a_eq (column `action.equivalent`) for this policy
+        /// tree: the feed-forward under which its `policy_insert` (its set-point, stiffness and
+        /// damping) sends the expert's whole commanded wrench. The tree's task variables are the
+        /// collected task's. Example: --equivalent-for trees/diffusion-insertion.yaml
+        #[arg(long, value_name = "TREE")]
+        equivalent_for: Option<PathBuf>,
     },
     /// Train the diffusion policy's noise estimator (DDPM, libtorch on the CPU) on a recorded
     /// dataset.
@@ -274,6 +280,11 @@ pub struct TrainArgs {
     /// Train on failed episodes too (default: successful ones only).
     #[arg(long)]
     pub include_failed: bool,
+    /// The action column to learn: `feed_forward` (`action`, the expert's F_ff) or
+    /// `equivalent` (`action.equivalent`, a_eq; datasets collected with
+    /// `collect --equivalent-for`).
+    #[arg(long, value_enum, default_value_t = ActionColumn::FeedForward)]
+    pub action: ActionColumn,
     /// Normalise inputs and actions (off in the released code; statistics saved with the model).
     #[arg(long)]
     pub normalise: bool,
@@ -402,4 +413,14 @@ pub enum ModelCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// Which action column of a dataset to learn or replay.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ActionColumn {
+    /// `action`: the feed-forward wrench F_ff the expert commanded.
+    #[value(name = "feed_forward")]
+    FeedForward,
+    /// `action.equivalent`: a_eq against the dataset's policy tree.
+    Equivalent,
 }

@@ -13,6 +13,7 @@ pub struct CollectArgs {
     pub jobs: usize,
     pub set: Vec<String>,
     pub restart: bool,
+    pub equivalent_for: Option<PathBuf>,
 }
 
 /// Bytes in words (MB = 10^6 bytes).
@@ -28,10 +29,26 @@ pub fn size_text(bytes: u64) -> String {
 }
 
 pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
-    let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
+    let (task, registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
         Err(code) => return Ok(code),
     };
+    let equivalent = match &args.equivalent_for {
+        None => None,
+        Some(tree) => Some(
+            tacdiff_recorder::equivalent_reference(tree, &registry, &task.spec.vars)
+                .map_err(|e| format!("--equivalent-for: {e}"))?,
+        ),
+    };
+    if let Some(e) = &equivalent {
+        eprintln!(
+            "recording action.equivalent for {} ({}: stiffness {:?}, damping {:?})",
+            e.spec.policy_tree,
+            e.primitive,
+            e.spec.stiffness,
+            e.spec.damping.map(|d| (d * 1e6).round() / 1e6)
+        );
+    }
     super::outputs::check_dir(&args.out, "--out")?;
     if args.restart {
         let removed = tacdiff_recorder::remove_dataset(&args.out).map_err(|e| e.to_string())?;
@@ -42,7 +59,8 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
             );
         }
     }
-    let options = CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), ..Default::default() };
+    let options =
+        CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), equivalent, ..Default::default() };
     let bar = ProgressBar::new(args.episodes);
     bar.set_style(
         ProgressStyle::with_template("{spinner} episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")

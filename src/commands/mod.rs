@@ -67,8 +67,8 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 out,
             })
         }
-        Command::Collect { task, episodes, out, jobs, set, restart } => {
-            collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart })
+        Command::Collect { task, episodes, out, jobs, set, restart, equivalent_for } => {
+            collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart, equivalent_for })
         }
         Command::Train(args) => train::run(&args),
         Command::Dataset { action } => match action {

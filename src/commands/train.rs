@@ -11,7 +11,7 @@ use tacdiff_diffusion_model::{ModelConfig, Schedule};
 use tacdiff_policy_torch::{EpochRecord, TrainConfig, TrainingSet};
 use tacdiff_recorder::{read_episode, read_summary};
 
-use crate::cli::TrainArgs;
+use crate::cli::{ActionColumn, TrainArgs};
 
 /// Ticks between the current and the previous observation (the released buffer's -1 and -7).
 const LAG: usize = 6;
@@ -21,6 +21,14 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
     let summary = read_summary(&args.data).map_err(|e| e.to_string())?;
     if summary.episodes.is_empty() {
         return Err(format!("{}: the dataset has no episodes", args.data.display()));
+    }
+    if args.action == ActionColumn::Equivalent && summary.equivalent.is_none() {
+        return Err(format!(
+            "{}: --action equivalent, but the dataset has no `action.equivalent` column (schema version {}); \
+             collect it with `tacdiff collect --equivalent-for TREE`",
+            args.data.display(),
+            summary.schema_version
+        ));
     }
     let eps: Vec<u64> = summary
         .episodes
@@ -50,12 +58,33 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
                     && (args.phases.is_empty() || args.phases.iter().any(|s| s == ph))
             })
             .collect();
-        set.push_episode(&f.state, &f.action, &keep, LAG);
+        let actions = match args.action {
+            ActionColumn::FeedForward => &f.action,
+            ActionColumn::Equivalent => &f.equivalent,
+        };
+        if actions.len() != f.state.len() {
+            return Err(format!(
+                "{}: episode {e}: {} `{}` rows for {} frames",
+                args.data.display(),
+                actions.len(),
+                action_column_name(args.action),
+                f.state.len()
+            ));
+        }
+        set.push_episode(&f.state, actions, &keep, LAG);
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
     }
     bar.finish_and_clear();
     Ok((set, eps.len(), frames))
+}
+
+/// The dataset column of an action choice.
+fn action_column_name(a: ActionColumn) -> &'static str {
+    match a {
+        ActionColumn::FeedForward => tacdiff_recorder::schema::col::ACTION,
+        ActionColumn::Equivalent => tacdiff_recorder::schema::col::ACTION_EQUIVALENT,
+    }
 }
 
 fn bar(len: u64, template: &str) -> ProgressBar {
@@ -170,7 +199,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
         "batch": args.batch, "lr": args.lr, "seed": args.seed, "budget_s": args.budget,
-        "normalise": args.normalise, "beta2": cfg.model.beta2,
+        "normalise": args.normalise, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
         "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
         "wall_s": t0.elapsed().as_secs_f64(),
     });

@@ -3,7 +3,8 @@
 use crate::error::{RecorderError, Result};
 use crate::schema::{DATA_FILE_SIZE_MB, FPS};
 use crate::writer::{
-    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, LeRobotWriter, ResumeInfo,
+    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, EquivalentSpec, LeRobotWriter,
+    ResumeInfo,
 };
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
@@ -11,9 +12,95 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
+use tacdiff_core::command::{Command, FeedForward};
 use tacdiff_core::executor::{EndReason, Trace, TrialOutcome};
+use tacdiff_core::observation::Observation;
+use tacdiff_core::params::{ExprContext, Params};
 use tacdiff_core::plugin::Registry;
+use tacdiff_core::primitive::TickContext;
+use tacdiff_core::robot::RobotState;
+use tacdiff_core::script::{ScriptEngine, ScriptLimits, Signals};
+use tacdiff_core::spatial::Pose;
 use tacdiff_core::task::LoadedTask;
+use tacdiff_core::tree::load::{NodeKind, load_tree};
+
+/// The policy primitive the `action.equivalent` column is recorded against (`collect
+/// --equivalent-for TREE`): each worker builds its own instance from `primitive` and `params`.
+#[derive(Clone, Debug)]
+pub struct EquivalentReference {
+    /// What the dataset's metadata says about it.
+    pub spec: EquivalentSpec,
+    /// The primitive's name.
+    pub primitive: String,
+    /// Its checked parameters.
+    pub params: Params,
+}
+
+/// The primitive of a policy tree whose command the equivalent action is expressed against.
+pub const EQUIVALENT_PRIMITIVE: &str = "policy_insert";
+
+/// Reads the policy tree `tree` (subtrees inlined, parameters checked, `vars` the task's
+/// variables) and returns its one `policy_insert` leaf as the reference of the equivalent
+/// action, with the stiffness and damping its command sets. A tree with none, or with more
+/// than one, is refused: the reference would be ambiguous.
+pub fn equivalent_reference(
+    tree: &Path,
+    registry: &Registry,
+    vars: &std::collections::BTreeMap<String, f64>,
+) -> std::result::Result<EquivalentReference, String> {
+    let engine = ScriptEngine::new(std::sync::Arc::new(Signals::default()), ScriptLimits::default());
+    let def = load_tree(tree, registry, &ExprContext { engine: &engine, vars: Some(vars) })
+        .map_err(|d| d.to_string())?;
+    let leaves: Vec<&Params> = def
+        .nodes
+        .iter()
+        .filter_map(|n| match &n.kind {
+            NodeKind::Action { primitive, params } if primitive == EQUIVALENT_PRIMITIVE => Some(params),
+            _ => None,
+        })
+        .collect();
+    let params = match leaves.as_slice() {
+        [p] => (*p).clone(),
+        [] => {
+            return Err(format!(
+                "{}: the tree has no `{EQUIVALENT_PRIMITIVE}` action, so it defines no policy impedance to \
+                 record the equivalent action against",
+                tree.display()
+            ));
+        }
+        more => {
+            return Err(format!(
+                "{}: the tree has {} `{EQUIVALENT_PRIMITIVE}` actions; the equivalent action needs exactly one",
+                tree.display(),
+                more.len()
+            ));
+        }
+    };
+    let factory = registry
+        .primitive(EQUIVALENT_PRIMITIVE)
+        .ok_or_else(|| format!("no primitive `{EQUIVALENT_PRIMITIVE}` in the registry"))?;
+    // Its impedance as its own command states it (it does not depend on the state).
+    let mut p =
+        factory.create(&params).map_err(|e| format!("{}: {EQUIVALENT_PRIMITIVE}: {e}", tree.display()))?;
+    let (state, obs, hole) = (RobotState::default(), Observation([0.0; 18]), Pose::identity());
+    let ctx =
+        TickContext { time_s: 0.0, dt_s: 1e-3, state: &state, observation: &obs, hole: &hole, depth_m: 0.0 };
+    let mut cmd = Command::hold(Pose::identity());
+    p.start(&ctx)
+        .and_then(|()| p.tick(&ctx, &mut cmd))
+        .map_err(|e| format!("{EQUIVALENT_PRIMITIVE}: {e}"))?;
+    if !matches!(cmd.feed_forward, FeedForward::Policy) {
+        return Err(format!("{EQUIVALENT_PRIMITIVE} did not ask for the policy's feed-forward"));
+    }
+    let spec = EquivalentSpec {
+        policy_tree: tree.display().to_string(),
+        primitive: EQUIVALENT_PRIMITIVE.to_string(),
+        params: serde_json::from_str(&params.to_json()).unwrap_or(serde_json::Value::Null),
+        stiffness: std::array::from_fn(|i| cmd.stiffness[(i, i)]),
+        damping: std::array::from_fn(|i| cmd.damping[(i, i)]),
+    };
+    Ok(EquivalentReference { spec, primitive: EQUIVALENT_PRIMITIVE.to_string(), params })
+}
 
 /// How to collect.
 #[derive(Clone, Debug)]
@@ -26,11 +113,19 @@ pub struct CollectOptions {
     pub task_label: Option<String>,
     /// Close a data file past this size [MiB].
     pub data_file_size_mb: f64,
+    /// Record the `action.equivalent` column against this reference.
+    pub equivalent: Option<EquivalentReference>,
 }
 
 impl Default for CollectOptions {
     fn default() -> Self {
-        Self { episodes: 1, jobs: 1, task_label: None, data_file_size_mb: DATA_FILE_SIZE_MB }
+        Self {
+            episodes: 1,
+            jobs: 1,
+            task_label: None,
+            data_file_size_mb: DATA_FILE_SIZE_MB,
+            equivalent: None,
+        }
     }
 }
 
@@ -114,6 +209,7 @@ pub fn identity_for(task: &LoadedTask, task_label: Option<&str>) -> DatasetIdent
         fps: FPS,
         base_seed: task.spec.seed,
         fingerprint: format!("{h:016x}"),
+        equivalent: None,
     }
 }
 
@@ -142,10 +238,9 @@ where
     F: Fn() -> Registry + Sync,
 {
     let started = Instant::now();
-    let meta = DatasetMeta {
-        identity: identity_for(task, options.task_label.as_deref()),
-        data_file_size_mb: options.data_file_size_mb,
-    };
+    let mut identity = identity_for(task, options.task_label.as_deref());
+    identity.equivalent = options.equivalent.as_ref().map(|e| e.spec.clone());
+    let meta = DatasetMeta { identity, data_file_size_mb: options.data_file_size_mb };
     let mut writer = LeRobotWriter::open(out_dir, meta)?;
     let resume = writer.resume_info().clone();
     let first = writer.next_episode();
@@ -183,6 +278,19 @@ where
                             return;
                         }
                     };
+                    if let Some(eq) = &options.equivalent {
+                        let reference = registry
+                            .primitive(&eq.primitive)
+                            .ok_or_else(|| format!("no primitive `{}`", eq.primitive))
+                            .and_then(|f| f.create(&eq.params).map_err(|e| format!("{}: {e}", eq.primitive)));
+                        match reference {
+                            Ok(r) => exec.set_equivalent_reference(r),
+                            Err(m) => {
+                                let _ = tx.send(Msg::Failed(format!("equivalent reference: {m}")));
+                                return;
+                            }
+                        }
+                    }
                     while !stop.load(Ordering::Relaxed) {
                         let k = next.fetch_add(1, Ordering::Relaxed);
                         if k >= target {

@@ -16,13 +16,16 @@ pub mod schema;
 mod stats;
 mod writer;
 
-pub use collect::{CollectOptions, CollectSummary, Progress, collect, identity_for, reason_text};
+pub use collect::{
+    CollectOptions, CollectSummary, EQUIVALENT_PRIMITIVE, EquivalentReference, Progress, collect,
+    equivalent_reference, identity_for, reason_text,
+};
 pub use error::{RecorderError, Result};
 pub use plot::{Phase, phases, plot_episode, plot_frames, register_font};
 pub use read::{DatasetSummary, EpisodeFrames, EpisodeSummary, read_episode, read_summary};
 pub use stats::FeatureStats;
 pub use writer::{
-    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, KV_DATASET, KV_EPISODE,
-    KV_EPISODES, LeRobotWriter, MISMATCH_ADVICE, ResumeInfo, STAGING_DIR, data_file_path, folder_size,
-    remove_dataset,
+    DatasetIdentity, DatasetMeta, DatasetTotals, EpisodeInput, EpisodeRecord, EquivalentSpec, KV_DATASET,
+    KV_EPISODE, KV_EPISODES, LeRobotWriter, MISMATCH_ADVICE, ResumeInfo, STAGING_DIR, data_file_path,
+    folder_size, remove_dataset,
 };

@@ -1,8 +1,10 @@
 //! Reading a dataset back: its summary (`tacdiff dataset info`) and one episode's frames.
 
 use crate::error::{Result, invalid, io, json};
-use crate::schema::{ACTION_LEN, col, ep_col};
-use crate::writer::{EPISODE_COLUMNS, STAGING_DIR, data_file_path, folder_size, footer, read_row_group};
+use crate::schema::{ACTION_LEN, EQUIVALENT_KEY, SCHEMA_VERSION, SCHEMA_VERSION_KEY, col, ep_col};
+use crate::writer::{
+    EPISODE_COLUMNS, EquivalentSpec, STAGING_DIR, data_file_path, folder_size, footer, read_row_group,
+};
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float32Type, Float64Type, Int64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
@@ -44,6 +46,10 @@ pub struct DatasetSummary {
     pub info: serde_json::Value,
     /// `codebase_version`.
     pub codebase_version: String,
+    /// `tacdiff_schema_version` (1 for a dataset written before it existed).
+    pub schema_version: u64,
+    /// What `action.equivalent` is expressed against; `None`: the dataset has no such column.
+    pub equivalent: Option<EquivalentSpec>,
     /// `fps`.
     pub fps: u64,
     /// `robot_type`.
@@ -82,8 +88,10 @@ pub struct EpisodeFrames {
     pub time_s: Vec<f32>,
     /// `observation.state`.
     pub state: Vec<[f32; OBSERVATION_LEN]>,
-    /// `action`.
+    /// `action` (F_ff).
     pub action: Vec<[f32; ACTION_LEN]>,
+    /// `action.equivalent` (a_eq); empty where the dataset has no such column.
+    pub equivalent: Vec<[f32; ACTION_LEN]>,
     /// `primitive`.
     pub primitive: Vec<String>,
     /// `phase` (the primitive's label where a dataset has no such column).
@@ -178,6 +186,34 @@ pub fn read_summary(dir: &Path) -> Result<DatasetSummary> {
     }
     let fps =
         info.get("fps").and_then(|v| v.as_u64()).ok_or_else(|| invalid(&info_path, "no integer `fps`"))?;
+    let schema_version = match info.get(SCHEMA_VERSION_KEY) {
+        None => 1,
+        Some(v) => match v.as_u64() {
+            Some(n @ 1..=SCHEMA_VERSION) => n,
+            Some(n) => {
+                return Err(invalid(
+                    &info_path,
+                    format!(
+                        "{SCHEMA_VERSION_KEY} {n}: this tacdiff reads versions 1 to {SCHEMA_VERSION}; \
+                         the dataset was written by a newer one"
+                    ),
+                ));
+            }
+            None => {
+                return Err(invalid(
+                    &info_path,
+                    format!("{SCHEMA_VERSION_KEY} {v} is not a positive integer"),
+                ));
+            }
+        },
+    };
+    let equivalent = match info.get(EQUIVALENT_KEY) {
+        Some(v) if schema_version >= 2 => Some(
+            serde_json::from_value::<EquivalentSpec>(v.clone())
+                .map_err(|e| invalid(&info_path, format!("`{EQUIVALENT_KEY}`: {e}")))?,
+        ),
+        _ => None,
+    };
     let total_frames = info.get("total_frames").and_then(|v| v.as_u64()).unwrap_or(0);
     let robot_type = str_of("robot_type").unwrap_or_default();
 
@@ -247,6 +283,8 @@ pub fn read_summary(dir: &Path) -> Result<DatasetSummary> {
         dir: dir.to_path_buf(),
         info,
         codebase_version,
+        schema_version,
+        equivalent,
         fps,
         robot_type,
         total_frames,
@@ -284,6 +322,10 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
         };
         let state = list(col::STATE, OBSERVATION_LEN)?;
         let action = list(col::ACTION, ACTION_LEN)?;
+        let equivalent = match b.column_by_name(col::ACTION_EQUIVALENT) {
+            Some(_) => Some(list(col::ACTION_EQUIVALENT, ACTION_LEN)?),
+            None => None,
+        };
         let prim = strings(std::slice::from_ref(b), col::PRIMITIVE)
             .unwrap_or_else(|| vec![String::new(); b.num_rows()]);
         // Datasets written before the phase column: the primitive is the phase.
@@ -300,6 +342,11 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
             let mut a = [0.0f32; ACTION_LEN];
             a.copy_from_slice(&action[i * ACTION_LEN..(i + 1) * ACTION_LEN]);
             f.action.push(a);
+            if let Some(e) = &equivalent {
+                let mut a = [0.0f32; ACTION_LEN];
+                a.copy_from_slice(&e[i * ACTION_LEN..(i + 1) * ACTION_LEN]);
+                f.equivalent.push(a);
+            }
             f.primitive.push(prim[i].clone());
             f.phase.push(phase[i].clone());
             if let Some(s) = &success {

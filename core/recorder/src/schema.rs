@@ -18,6 +18,19 @@ pub const DATA_PATH: &str = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.
 /// The number of action values.
 pub const ACTION_LEN: usize = 6;
 
+/// Key of `meta/info.json` holding the version of this crate's own schema (columns and
+/// metadata beyond LeRobot's layout). A dataset without it is version 1.
+pub const SCHEMA_VERSION_KEY: &str = "tacdiff_schema_version";
+/// The schema version written. Versions:
+/// - 1: `observation.state`, `action` (F_ff), the bookkeeping columns, `primitive`, `phase`.
+/// - 2: `tacdiff_schema_version` itself, and the optional column `action.equivalent` (a_eq)
+///   described by the `tacdiff_equivalent` entry of `meta/info.json`. A later column is added
+///   the same way: a new version, written here and checked on read.
+pub const SCHEMA_VERSION: u64 = 2;
+/// Key of `meta/info.json` describing the `action.equivalent` column (policy tree, primitive,
+/// its stiffness and damping); absent when the dataset has no such column.
+pub const EQUIVALENT_KEY: &str = "tacdiff_equivalent";
+
 /// Names of the 18 observation values, in the reference order.
 pub const OBSERVATION_NAMES: [&str; OBSERVATION_LEN] = [
     "f_ext_x",
@@ -47,8 +60,16 @@ pub const ACTION_NAMES: [&str; ACTION_LEN] = ["f_x", "f_y", "f_z", "tau_x", "tau
 pub mod col {
     /// Observation, fixed-size list of 18 float32.
     pub const STATE: &str = "observation.state";
-    /// Action, fixed-size list of 6 float32.
+    /// Action, fixed-size list of 6 float32: the feed-forward wrench F_ff the expert commanded
+    /// (TCP frame).
     pub const ACTION: &str = "action";
+    /// The equivalent action a_eq, fixed-size list of 6 float32 (schema version 2, only in a
+    /// dataset collected with a reference): a_eq = R_tcp^T (F_cmd - F_ref), F_cmd the whole
+    /// Cartesian wrench the expert sent (its feed-forward included, base frame), F_ref the
+    /// spring-damper wrench of the policy primitive's own command (set-point, stiffness,
+    /// damping) with zero feed-forward. A policy outputting a_eq under that primitive sends
+    /// the expert's wrench.
+    pub const ACTION_EQUIVALENT: &str = "action.equivalent";
     /// Time since the episode's start [s], float32.
     pub const TIMESTAMP: &str = "timestamp";
     /// Frame number inside the episode, int64.
@@ -73,11 +94,16 @@ fn fixed_list(n: usize) -> DataType {
 }
 
 /// The Arrow schema of the data files (fields nullable, as pyarrow and pandas write them; no
-/// value is ever null).
-pub fn data_schema() -> SchemaRef {
-    Arc::new(Schema::new(vec![
+/// value is ever null); `equivalent` adds the `action.equivalent` column after `action`.
+pub fn data_schema(equivalent: bool) -> SchemaRef {
+    let mut fields = vec![
         Field::new(col::STATE, fixed_list(OBSERVATION_LEN), true),
         Field::new(col::ACTION, fixed_list(ACTION_LEN), true),
+    ];
+    if equivalent {
+        fields.push(Field::new(col::ACTION_EQUIVALENT, fixed_list(ACTION_LEN), true));
+    }
+    fields.extend([
         Field::new(col::TIMESTAMP, DataType::Float32, true),
         Field::new(col::FRAME_INDEX, DataType::Int64, true),
         Field::new(col::EPISODE_INDEX, DataType::Int64, true),
@@ -86,12 +112,24 @@ pub fn data_schema() -> SchemaRef {
         Field::new(col::SUCCESS, DataType::Boolean, true),
         Field::new(col::PRIMITIVE, DataType::Utf8, true),
         Field::new(col::PHASE, DataType::Utf8, true),
-    ]))
+    ]);
+    Arc::new(Schema::new(fields))
 }
 
-/// The `features` object of `meta/info.json`.
-pub fn features_json() -> Value {
+/// The `features` object of `meta/info.json` (with `action.equivalent` when `equivalent`).
+pub fn features_json(equivalent: bool) -> Value {
     let scalar = |dtype: &str| json!({"dtype": dtype, "shape": [1], "names": null});
+    let mut v = features_base(scalar);
+    if equivalent && let Some(m) = v.as_object_mut() {
+        m.insert(
+            col::ACTION_EQUIVALENT.to_string(),
+            json!({"dtype": "float32", "shape": [ACTION_LEN], "names": ACTION_NAMES}),
+        );
+    }
+    v
+}
+
+fn features_base(scalar: impl Fn(&str) -> Value) -> Value {
     json!({
         col::STATE: {"dtype": "float32", "shape": [OBSERVATION_LEN], "names": OBSERVATION_NAMES},
         col::ACTION: {"dtype": "float32", "shape": [ACTION_LEN], "names": ACTION_NAMES},
@@ -106,7 +144,8 @@ pub fn features_json() -> Value {
     })
 }
 
-/// Numeric features that `meta/stats.json` describes, with their widths.
+/// Numeric features that `meta/stats.json` describes, with their widths (and
+/// `action.equivalent`, 6 wide, where the dataset has it).
 pub const STATS_FEATURES: [(&str, usize); 7] = [
     (col::STATE, OBSERVATION_LEN),
     (col::ACTION, ACTION_LEN),

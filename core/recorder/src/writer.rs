@@ -44,8 +44,24 @@ pub const STAGING_DIR: &str = ".staging";
 
 const MIB: f64 = 1024.0 * 1024.0;
 
+/// What the `action.equivalent` column is expressed against: the policy primitive of the
+/// policy tree the dataset is collected for, with the impedance its command sets.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EquivalentSpec {
+    /// The policy tree file, as given to `collect --equivalent-for`.
+    pub policy_tree: String,
+    /// The primitive (its name; `policy_insert`).
+    pub primitive: String,
+    /// Its parameters as checked by the tree loader (JSON object).
+    pub params: serde_json::Value,
+    /// Diagonal of the stiffness K_p its command sets [N/m, Nm/rad].
+    pub stiffness: [f64; 6],
+    /// Diagonal of the damping its command sets [N s/m, Nm s/rad].
+    pub damping: [f64; 6],
+}
+
 /// What a dataset is: reopening a folder with another identity is refused.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DatasetIdentity {
     /// The task string (`meta/tasks.parquet`).
     pub task: String,
@@ -57,6 +73,10 @@ pub struct DatasetIdentity {
     pub base_seed: u64,
     /// A hash of the task's settings (overrides applied): resuming with other settings is refused.
     pub fingerprint: String,
+    /// The reference of the `action.equivalent` column; `None`: no such column. Absent in the
+    /// footers of datasets written before it, which read as `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equivalent: Option<EquivalentSpec>,
 }
 
 impl DatasetIdentity {
@@ -80,6 +100,14 @@ impl DatasetIdentity {
                 "settings {}, now {} (the task with its --set overrides, or the tree file, changed)",
                 self.fingerprint, now.fingerprint
             ));
+        }
+        if self.equivalent != now.equivalent {
+            let words = |e: &Option<EquivalentSpec>| {
+                e.as_ref().map_or("no equivalent action".to_string(), |e| {
+                    format!("equivalent action for {} (K {:?})", e.policy_tree, e.stiffness)
+                })
+            };
+            d.push(format!("{}, now {}", words(&self.equivalent), words(&now.equivalent)));
         }
         d.join("; ")
     }
@@ -323,8 +351,14 @@ pub(crate) fn episode_batch(
     let n = rows.len();
     let mut stats: BTreeMap<String, FeatureStats> =
         STATS_FEATURES.iter().map(|(name, w)| ((*name).to_string(), FeatureStats::new(*w))).collect();
+    let with_eq = schema.column_with_name(col::ACTION_EQUIVALENT).is_some();
+    if with_eq {
+        stats.insert(col::ACTION_EQUIVALENT.to_string(), FeatureStats::new(ACTION_LEN));
+    }
     let mut state = Vec::with_capacity(n * OBSERVATION_LEN);
     let mut action = Vec::with_capacity(n * ACTION_LEN);
+    let mut equivalent = Vec::with_capacity(if with_eq { n * ACTION_LEN } else { 0 });
+    let mut eq64 = [0.0f64; ACTION_LEN];
     let mut ts = Vec::with_capacity(n);
     let mut frame = Vec::with_capacity(n);
     let mut index = Vec::with_capacity(n);
@@ -341,6 +375,22 @@ pub(crate) fn episode_batch(
             action.push(v);
             act64[j] = f64::from(v);
         }
+        if with_eq {
+            let Some(a) = r.equivalent_action else {
+                return Err(invalid(
+                    path,
+                    format!("frame {i} has no equivalent action: the executor ran without a reference"),
+                ));
+            };
+            for (j, v) in a.iter().enumerate() {
+                let v = *v as f32;
+                if !v.is_finite() {
+                    return Err(invalid(path, format!("frame {i}: equivalent action {j} is {v}")));
+                }
+                equivalent.push(v);
+                eq64[j] = f64::from(v);
+            }
+        }
         let t = r.time_s as f32;
         ts.push(t);
         let (fi, gi) = (i as i64, (from_index + i as u64) as i64);
@@ -353,6 +403,9 @@ pub(crate) fn episode_batch(
         };
         put(col::STATE, &obs64);
         put(col::ACTION, &act64);
+        if with_eq {
+            put(col::ACTION_EQUIVALENT, &eq64);
+        }
         put(col::TIMESTAMP, &[f64::from(t)]);
         put(col::FRAME_INDEX, &[fi as f64]);
         put(col::EPISODE_INDEX, &[episode_index as f64]);
@@ -360,23 +413,24 @@ pub(crate) fn episode_batch(
         put(col::TASK_INDEX, &[0.0]);
     }
     let ep = episode_index as i64;
-    let err = arrow(path);
-    let columns: Vec<ArrayRef> = match (list_f32(state, OBSERVATION_LEN), list_f32(action, ACTION_LEN)) {
-        (Ok(s), Ok(a)) => vec![
-            Arc::new(s),
-            Arc::new(a),
-            Arc::new(Float32Array::from(ts)),
-            Arc::new(Int64Array::from(frame)),
-            Arc::new(Int64Array::from(vec![ep; n])),
-            Arc::new(Int64Array::from(index)),
-            Arc::new(Int64Array::from(vec![0i64; n])),
-            Arc::new(BooleanArray::from(vec![input.success; n])),
-            Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.label(r)))),
-            Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.phase_label(r)))),
-        ],
-        (Err(e), _) | (_, Err(e)) => return Err(err(e)),
+    let mut columns: Vec<ArrayRef> = match (list_f32(state, OBSERVATION_LEN), list_f32(action, ACTION_LEN)) {
+        (Ok(s), Ok(a)) => vec![Arc::new(s), Arc::new(a)],
+        (Err(e), _) | (_, Err(e)) => return Err(arrow(path)(e)),
     };
-    let batch = RecordBatch::try_new(schema.clone(), columns).map_err(err)?;
+    if with_eq {
+        columns.push(Arc::new(list_f32(equivalent, ACTION_LEN).map_err(arrow(path))?));
+    }
+    columns.extend::<[ArrayRef; 8]>([
+        Arc::new(Float32Array::from(ts)),
+        Arc::new(Int64Array::from(frame)),
+        Arc::new(Int64Array::from(vec![ep; n])),
+        Arc::new(Int64Array::from(index)),
+        Arc::new(Int64Array::from(vec![0i64; n])),
+        Arc::new(BooleanArray::from(vec![input.success; n])),
+        Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.label(r)))),
+        Arc::new(StringArray::from_iter_values(rows.iter().map(|r| input.trace.phase_label(r)))),
+    ]);
+    let batch = RecordBatch::try_new(schema.clone(), columns).map_err(arrow(path))?;
     Ok((batch, stats))
 }
 
@@ -521,7 +575,7 @@ impl LeRobotWriter {
             }
         }
         resume.from_data_files = done.len() as u64;
-        let schema = schema::data_schema();
+        let schema = schema::data_schema(meta.identity.equivalent.is_some());
         let mut w = Self {
             dir: dir.to_path_buf(),
             meta,
@@ -777,11 +831,17 @@ impl LeRobotWriter {
             "splits": {"train": format!("0:{n}")},
             "data_path": DATA_PATH,
             "video_path": null,
-            "features": schema::features_json(),
+            "features": schema::features_json(self.meta.identity.equivalent.is_some()),
+            (schema::SCHEMA_VERSION_KEY): schema::SCHEMA_VERSION,
         });
+        let mut info = info;
+        if let (Some(eq), Some(m)) = (&self.meta.identity.equivalent, info.as_object_mut()) {
+            m.insert(schema::EQUIVALENT_KEY.to_string(), serde_json::to_value(eq).map_err(json(&meta_dir))?);
+        }
         // Statistics over all stored episodes.
         let mut stats = serde_json::Map::new();
-        for (name, width) in STATS_FEATURES {
+        let eq_stats = self.meta.identity.equivalent.as_ref().map(|_| (col::ACTION_EQUIVALENT, ACTION_LEN));
+        for (name, width) in STATS_FEATURES.into_iter().chain(eq_stats) {
             let mut s = FeatureStats::new(width);
             for e in &self.done {
                 if let Some(x) = e.stats.get(name) {

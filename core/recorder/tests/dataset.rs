@@ -339,3 +339,94 @@ fn a_rerun_with_other_settings_after_a_crash_keeps_the_staged_episodes() {
     let s = collect(&changed, registry, &dir, &opts(2, 1), &mut quiet).unwrap();
     assert_eq!((s.resume.from_data_files, s.recorded), (0, 2));
 }
+
+/// The point-mass task collected with `action.equivalent` for the diffusion tree.
+fn equivalent_dataset(
+    name: &str,
+    episodes: u64,
+) -> (PathBuf, LoadedTask, tacdiff_recorder::EquivalentReference) {
+    let task = task();
+    let dir = scratch(name);
+    let reference = tacdiff_recorder::equivalent_reference(
+        &repo_root().join("trees/diffusion-insertion.yaml"),
+        &registry(),
+        &task.spec.vars,
+    )
+    .unwrap();
+    let options = CollectOptions { equivalent: Some(reference.clone()), ..opts(episodes, 1) };
+    collect(&task, registry, &dir, &options, &mut quiet).unwrap();
+    (dir, task, reference)
+}
+
+#[test]
+fn the_equivalent_action_column_is_written_described_and_read_back() {
+    let (dir, task, reference) = equivalent_dataset("equivalent", 2);
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("meta/info.json")).unwrap()).unwrap();
+    assert_eq!(info["tacdiff_schema_version"], 2);
+    assert_eq!(info["features"]["action.equivalent"]["shape"], serde_json::json!([6]));
+    let eq = &info["tacdiff_equivalent"];
+    assert_eq!(eq["primitive"], "policy_insert");
+    assert_eq!(eq["stiffness"], serde_json::json!([500.0, 500.0, 0.0, 800.0, 800.0, 800.0]));
+    // D = 2 zeta sqrt(K), zeta = 1: zero along the compliant hole axis.
+    assert_eq!(eq["damping"][2], 0.0);
+    assert!((eq["damping"][3].as_f64().unwrap() - 2.0 * 800f64.sqrt()).abs() < 1e-9);
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("meta/stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["action.equivalent"]["mean"].as_array().unwrap().len(), 6);
+
+    let s = read_summary(&dir).unwrap();
+    assert_eq!(s.schema_version, 2);
+    assert_eq!(s.equivalent.as_ref().map(|e| e.stiffness[3]), Some(800.0));
+    let ep = read_episode(&dir, 1).unwrap();
+    assert_eq!(ep.equivalent.len(), ep.action.len());
+    // Where policy_insert's spring is far from the expert's set-point, a_eq differs from F_ff.
+    let differs = ep.equivalent.iter().zip(&ep.action).filter(|(e, a)| e != a).count();
+    assert!(
+        differs > ep.action.len() / 2,
+        "a_eq equals F_ff on {} of {} frames",
+        ep.action.len() - differs,
+        ep.action.len()
+    );
+
+    // a_eq is the executor's: an executor with the reference gives the same values.
+    let mut exec = task.build_executor(&registry(), true).unwrap();
+    let primitive = registry().primitive("policy_insert").unwrap().create(&reference.params).unwrap();
+    exec.set_equivalent_reference(primitive);
+    exec.run_trial(task.spec.seed + 1).unwrap();
+    for (i, r) in exec.trace().rows.iter().enumerate().step_by(97) {
+        let a = r.equivalent_action.unwrap().map(|x| x as f32);
+        assert_eq!(ep.equivalent[i], a, "row {i}");
+    }
+
+    // Resuming with another reference (or none) is refused.
+    let err = collect(&task, registry, &dir, &opts(3, 1), &mut quiet).unwrap_err();
+    assert!(err.to_string().contains("no equivalent action"), "{err}");
+}
+
+#[test]
+fn a_dataset_without_a_schema_version_reads_as_version_1_and_a_newer_one_is_refused() {
+    let task = task();
+    let dir = scratch("versions");
+    collect(&task, registry, &dir, &opts(1, 1), &mut quiet).unwrap();
+    let info_path = dir.join("meta/info.json");
+    let mut info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
+    assert_eq!(info["tacdiff_schema_version"], 2);
+    assert!(info.get("tacdiff_equivalent").is_none());
+    assert!(info["features"].get("action.equivalent").is_none());
+    info.as_object_mut().unwrap().remove("tacdiff_schema_version");
+    std::fs::write(&info_path, info.to_string()).unwrap();
+    let s = read_summary(&dir).unwrap();
+    assert_eq!(s.schema_version, 1);
+    assert!(s.equivalent.is_none());
+    assert!(read_episode(&dir, 0).unwrap().equivalent.is_empty());
+    info["tacdiff_schema_version"] = serde_json::json!(3);
+    std::fs::write(&info_path, info.to_string()).unwrap();
+    let err = read_summary(&dir).unwrap_err().to_string();
+    assert!(err.contains("tacdiff_schema_version 3") && err.contains("newer"), "{err}");
+    info["tacdiff_schema_version"] = serde_json::json!("two");
+    std::fs::write(&info_path, info.to_string()).unwrap();
+    let err = read_summary(&dir).unwrap_err().to_string();
+    assert!(err.contains("not a positive integer"), "{err}");
+}
