@@ -208,6 +208,16 @@ fn the_same_seed_gives_the_same_trace() {
 
 #[test]
 fn steady_ticks_do_not_allocate() {
+    steady_ticks_allocate_nothing(false);
+}
+
+#[test]
+fn steady_ticks_with_the_trace_and_the_equivalent_action_do_not_allocate() {
+    steady_ticks_allocate_nothing(true);
+}
+
+/// `equivalent`: trace on, and a_eq computed against a `policy_insert` reference every tick.
+fn steady_ticks_allocate_nothing(equivalent: bool) {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);
     // A reactive tree with a Rhai condition over a running primitive, plus the policy and filter.
@@ -215,7 +225,14 @@ fn steady_ticks_do_not_allocate() {
         "root:\n  reactive_sequence:\n    - condition: \"depth() < 0.5 && force() < 1000.0\"\n    - timeout:\n        seconds: 100\n        child:\n          action: {primitive: policy_insert, params: {depth_m: 0.4}}\n",
     );
     let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
-    let mut exec = task.build_executor(&reg, false).expect("builds");
+    let mut exec = task.build_executor(&reg, equivalent).expect("builds");
+    if equivalent {
+        // The tree's own policy_insert as the reference: a_eq must be its feed-forward.
+        let f = reg.primitive("policy_insert").expect("policy_insert");
+        let mut p = Params::defaults(f.params());
+        p.set("depth_m", tacdiff_core::params::ParamValue::Scalar(0.4));
+        exec.set_equivalent_reference(f.create(&p).expect("reference"));
+    }
     let mut state = RobotState::default();
     let mut model = RobotModel::default();
     for i in 0..6 {
@@ -233,6 +250,22 @@ fn steady_ticks_do_not_allocate() {
     }
     let per_tick = (allocations() - before) as f64 / 2000.0;
     assert_eq!(per_tick, 0.0, "{per_tick} allocations per tick");
+    if equivalent {
+        let rows = &exec.trace().rows;
+        assert_eq!(rows.len(), 2100);
+        for r in rows {
+            let a = r.equivalent_action.expect("a_eq");
+            for j in 0..6 {
+                assert!(
+                    (a[j] - r.feed_forward[j]).abs() < 1e-9,
+                    "t {} axis {j}: a_eq {a:?}, F_ff {:?}",
+                    r.time_s,
+                    r.feed_forward
+                );
+            }
+        }
+        assert!(rows.last().is_some_and(|r| r.feed_forward[2] > 1.0), "the policy pushed");
+    }
 }
 
 /// The point mass as if it were a real robot: `read` waits for the next 1 ms tick of a wall clock
