@@ -99,7 +99,7 @@ pub struct EpisodeFrames {
 fn read_all(path: &Path) -> Result<Vec<RecordBatch>> {
     let reader =
         crate::writer::open_reader(path)?.with_batch_size(1 << 20).build().map_err(crate::error::pq(path))?;
-    reader.map(|b| b.map_err(crate::error::arrow(path))).collect()
+    crate::writer::decode_all(path, reader)
 }
 
 fn ints(batches: &[RecordBatch], name: &str, path: &Path) -> Result<Option<Vec<u64>>> {

@@ -324,6 +324,19 @@ pub(crate) fn open_reader(path: &Path) -> Result<ParquetRecordBatchReaderBuilder
     Ok(b)
 }
 
+/// Decodes every batch of `reader`. The parquet crate panics on some corrupt data pages (an
+/// `expect` on a page encoding it has no decoder for, found by the dataset fuzzer): the panic is
+/// contained here and the file reported as corrupt, so a damaged dataset is an error, not a crash.
+pub(crate) fn decode_all(
+    path: &Path,
+    reader: parquet::arrow::arrow_reader::ParquetRecordBatchReader,
+) -> Result<Vec<RecordBatch>> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        reader.map(|b| b.map_err(arrow(path))).collect::<Result<Vec<_>>>()
+    }))
+    .unwrap_or_else(|_| Err(invalid(path, "corrupt Parquet data: a page could not be decoded")))
+}
+
 /// The batches of one row group.
 pub(crate) fn read_row_group(path: &Path, row_group: usize) -> Result<Vec<RecordBatch>> {
     let reader = open_reader(path)?
@@ -331,7 +344,7 @@ pub(crate) fn read_row_group(path: &Path, row_group: usize) -> Result<Vec<Record
         .with_batch_size(1 << 20)
         .build()
         .map_err(pq(path))?;
-    reader.map(|b| b.map_err(arrow(path))).collect()
+    decode_all(path, reader)
 }
 
 fn kv_json<T: for<'de> Deserialize<'de>>(kv: &HashMap<String, String>, key: &str, path: &Path) -> Result<T> {
