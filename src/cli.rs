@@ -143,9 +143,10 @@ pub enum Command {
     },
     /// Record expert demonstrations into a LeRobot v3.0 dataset (Parquet, one frame per 1 kHz tick).
     ///
-    /// Episode k runs from seed S + k; failed episodes are kept and marked. Rerunning on the same
-    /// folder continues where it stopped (an interrupted run loses at most the episodes in progress).
-    /// Example:
+    /// Episode k runs from seed S + k (`--seed`, default 0: demonstrations use seeds below 100,000,
+    /// which the task files keep for evaluation); failed episodes are kept and marked. Rerunning on
+    /// the same folder continues where it stopped (an interrupted run loses at most the episodes in
+    /// progress). Example:
     ///   tacdiff collect trees/tasks/cuboid-expert.yaml --episodes 1500 --out out/cuboid-demos --jobs 2
     Collect {
         /// The task file.
@@ -166,6 +167,10 @@ pub enum Command {
         /// Override a task field: KEY=VALUE with a dotted key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// First episode's seed [default: 0, or a `--set seed=` given]; the task's own `seed` is
+        /// the evaluation range, from 100,000.
+        #[arg(long)]
+        seed: Option<u64>,
         /// Also record the equivalent action a_eq (column `action.equivalent`) for this policy
         /// tree: the feed-forward under which its `policy_insert` (its set-point, stiffness and
         /// damping) sends the expert's whole commanded wrench. The tree's task variables are the
@@ -288,6 +293,11 @@ pub struct TrainArgs {
     /// Normalise inputs and actions (off in the released code; statistics saved with the model).
     #[arg(long)]
     pub normalise: bool,
+    /// Give the model the policy's clock (not in the paper): each observation gets a 19th value,
+    /// the seconds since the hand-over (the episode's first trained tick), so that a skill that
+    /// runs by time (the shipped corner-first expert) can be imitated. Runs on the native backend.
+    #[arg(long)]
+    pub clock: bool,
     /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
     #[arg(long)]
     pub beta2: Option<f64>,

@@ -56,36 +56,22 @@ fn shipped_trees_and_tasks_validate() {
     files.sort();
     let args: Vec<&str> = std::iter::once("validate").chain(files.iter().map(String::as_str)).collect();
     let out = tacdiff(&args);
-    // The diffusion tasks name models that are trained, not shipped: exactly those are reported.
-    let stderr = text(&out.stderr);
-    let mut expected: Vec<String> = files
-        .iter()
-        .filter(|f| f.ends_with("-diffusion.yaml") || f.ends_with("-diffusion-full.yaml"))
-        .map(|f| {
-            let model = std::fs::read_to_string(root.join(f))
-                .expect("task")
-                .lines()
-                .find_map(|l| l.trim().strip_prefix("model: ").map(str::to_string))
-                .expect("a model line");
-            let dir = Path::new(f).parent().expect("folder").display().to_string();
-            format!("{f}: model file {dir}/{model} not found")
-        })
-        .collect();
-    expected.sort();
-    assert_eq!(expected.len(), 6, "{expected:?}");
-    let mut got: Vec<String> = stderr
-        .lines()
-        .map(|l| {
-            // FILE:LINE:COL: message -> FILE: message, the line being the task's `model:` key.
-            let (file, rest) = l.split_once(':').unwrap_or((l, ""));
-            let msg = rest.splitn(3, ':').nth(2).unwrap_or("").trim_start();
-            format!("{file}: {msg}")
-        })
-        .collect();
-    got.sort();
-    assert_eq!(got, expected, "{stderr}");
-    assert_eq!(out.status.code(), Some(2));
-    assert_eq!(text(&out.stdout).lines().count(), files.len() - 6);
+    // Every diffusion task's model ships (trees/models), so a fresh clone runs all of them.
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout).lines().count(), files.len());
+    let diffusion: Vec<&String> = files.iter().filter(|f| f.contains("-diffusion")).collect();
+    assert_eq!(diffusion.len(), 10, "{diffusion:?}");
+    for f in diffusion {
+        let model = std::fs::read_to_string(root.join(f))
+            .expect("task")
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("model: ").map(str::to_string))
+            .expect("a model line");
+        let path = root.join(Path::new(f).parent().expect("folder")).join(&model);
+        assert!(path.is_file(), "{f}: {model} is not shipped");
+        assert!(path.with_file_name("model.json").is_file(), "{f}: no model.json beside {model}");
+        assert!(path.with_file_name("train.json").is_file(), "{f}: no train.json beside {model}");
+    }
 }
 
 #[test]

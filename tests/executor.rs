@@ -114,7 +114,7 @@ fn diffusion_task(extra: &str) -> String {
     format!(
         "driver:\n  plugin: point_mass\n  params: {{hole_width_m: 0.004, hole_depth_m: 0.03, hole_offset_m: [0.003, 0.0]}}\nhole:\n  position_m: [0.5, 0.0, 0.1]\n\
          tree: {}\npolicy:\n  backend: push\n  rate_hz: 100\nsuccess:\n  depth_m: 0.02\ntime_limit_s: 3\n{extra}",
-        trees().join("diffusion-insertion.yaml").display()
+        trees().join("expert-policy-insertion.yaml").display()
     )
 }
 
@@ -123,8 +123,10 @@ fn diffusion_task_with_tree(tree_yaml: &str) -> String {
     let dir = task_file("").parent().map(Path::to_path_buf).expect("dir");
     let tree = dir.join("tree.yaml");
     std::fs::write(&tree, tree_yaml).expect("write tree");
-    diffusion_task("")
-        .replace(&trees().join("diffusion-insertion.yaml").display().to_string(), &tree.display().to_string())
+    diffusion_task("").replace(
+        &trees().join("expert-policy-insertion.yaml").display().to_string(),
+        &tree.display().to_string(),
+    )
 }
 
 const POLICY_ONLY: &str = "root:\n  action: {primitive: policy_insert}\n";

@@ -106,12 +106,16 @@ fn replay_task(dir: &Path, tree: &Path, dataset: &Path, column: &str) -> PathBuf
     p
 }
 
+/// `n` trials from seed 0, the seeds `collect` records from (the task files' own seeds are the
+/// evaluation range).
 fn run_json(task: &Path, n: u64, trace_dir: &Path) -> Value {
     let out = tacdiff(&[
         "run",
         &task.display().to_string(),
         "--trials",
         &n.to_string(),
+        "--seed",
+        "0",
         "--jobs",
         "2",
         "--json",

@@ -15,6 +15,14 @@ pub trait Policy: Send {
     /// Computes one action from 36 inputs (current observation, then the one 6 ticks back).
     /// May take longer than a tick; the executor runs it on its own thread or in virtual time.
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError>;
+    /// One action from the 36 inputs and the policy's clock: the seconds since its first call
+    /// in the trial (the hand-over to the policy primitive). The executor calls this one. A
+    /// policy that takes no clock (the paper's models, the default) ignores it; a model trained
+    /// with `tacdiff train --clock` needs it.
+    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
+        let _ = clock_s;
+        self.act(input)
+    }
 }
 
 /// Builds policies of one backend.

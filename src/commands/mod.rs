@@ -67,7 +67,13 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 out,
             })
         }
-        Command::Collect { task, episodes, out, jobs, set, restart, equivalent_for } => {
+        Command::Collect { task, episodes, out, jobs, mut set, seed, restart, equivalent_for } => {
+            // Demonstrations stay below the evaluation seeds the task files name.
+            match seed {
+                Some(s) => set.push(format!("seed={s}")),
+                None if !set.iter().any(|s| s.trim_start().starts_with("seed=")) => set.push("seed=0".into()),
+                None => {}
+            }
             collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart, equivalent_for })
         }
         Command::Train(args) => train::run(&args),

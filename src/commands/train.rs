@@ -44,7 +44,14 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
         ));
     }
     let bar = bar(eps.len() as u64, "reading episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}");
-    let mut set = TrainingSet::default();
+    if args.clock && summary.fps != 1000 {
+        return Err(format!(
+            "{}: --clock needs a 1 kHz dataset (the previous observation is 6 ms back), this one has {} fps",
+            args.data.display(),
+            summary.fps
+        ));
+    }
+    let mut set = TrainingSet::new(args.clock);
     let mut frames = 0usize;
     for e in &eps {
         let f = read_episode(&args.data, *e).map_err(|e| e.to_string())?;
@@ -71,7 +78,7 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
                 f.state.len()
             ));
         }
-        set.push_episode(&f.state, actions, &keep, LAG);
+        set.push_episode(&f.state, actions, &keep, LAG, summary.fps as f64);
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
     }
@@ -100,6 +107,10 @@ fn bar(len: u64, template: &str) -> ProgressBar {
 pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     let mut model = ModelConfig::with_hidden(args.neurons);
     model.normalise = args.normalise;
+    if args.clock {
+        model.clock = true;
+        model.obs_dim = tacdiff_diffusion_model::PAPER_OBS_DIM + 1;
+    }
     if let Some(b2) = args.beta2 {
         model.beta2 = b2;
     }
@@ -192,14 +203,16 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     let last = outcome.history.last();
     let first_val = outcome.history.iter().find_map(|r| r.val_loss);
     let last_val = outcome.history.iter().rev().find_map(|r| r.val_loss);
+    let command: Vec<String> = std::env::args().skip(1).collect();
     let summary = serde_json::json!({
+        "command": format!("tacdiff {}", command.join(" ")),
         "data": args.data.display().to_string(), "episodes": episodes, "frames": frames,
         "skip_primitives": args.skip_primitives, "phases": args.phases,
         "samples": all, "samples_used": set.len(), "train_samples": outcome.split.0, "val_samples": outcome.split.1,
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
         "batch": args.batch, "lr": args.lr, "seed": args.seed, "budget_s": args.budget,
-        "normalise": args.normalise, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
+        "normalise": args.normalise, "clock": args.clock, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
         "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
         "wall_s": t0.elapsed().as_secs_f64(),
     });

@@ -9,4 +9,5 @@ tree: ../key-insertion.yaml
 success:
   depth_m: 0.02
 time_limit_s: 15
+seed: 100000                   # evaluation seeds (hole poses) start at 100,000; `collect` uses 0.. (--seed), `optimize` 1000..
 trials: 10

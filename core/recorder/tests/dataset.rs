@@ -339,7 +339,7 @@ fn equivalent_dataset(
     let task = task();
     let dir = scratch(name);
     let reference = tacdiff_recorder::equivalent_reference(
-        &repo_root().join("trees/diffusion-insertion.yaml"),
+        &repo_root().join("trees/expert-policy-insertion.yaml"),
         &registry(),
         &task.spec.vars,
     )

@@ -60,6 +60,8 @@ pub struct VirtualPolicy {
     period_s: f64,
     pending: Option<(f64, Wrench)>,
     latest: Wrench,
+    /// Time of the trial's first call [s]: the policy's clock counts from it.
+    first_call_s: Option<f64>,
     /// Inferences completed.
     pub inferences: u64,
     /// Wall-clock time spent inside the policy during the current tick [ns] (so overruns count
@@ -70,7 +72,15 @@ pub struct VirtualPolicy {
 impl VirtualPolicy {
     /// A runner with the given timing beside a control loop of period `period_s` [s].
     pub fn new(timing: PolicyTiming, period_s: f64) -> Self {
-        Self { timing, period_s, pending: None, latest: Wrench::zeros(), inferences: 0, policy_ns: 0 }
+        Self {
+            timing,
+            period_s,
+            pending: None,
+            latest: Wrench::zeros(),
+            first_call_s: None,
+            inferences: 0,
+            policy_ns: 0,
+        }
     }
 
     /// Whether an action is used in the tick whose observation it was computed from (a
@@ -84,6 +94,7 @@ impl VirtualPolicy {
     pub fn reset(&mut self) {
         self.pending = None;
         self.latest = Wrench::zeros();
+        self.first_call_s = None;
         self.inferences = 0;
         self.policy_ns = 0;
     }
@@ -108,7 +119,8 @@ impl VirtualPolicy {
             if input.iter().any(|x| !x.is_finite()) {
                 return Err(PolicyStop::BadInput);
             }
-            let (a, took) = policy.act(input, deadline).map_err(|e| match e {
+            let clock_s = now_s - *self.first_call_s.get_or_insert(now_s);
+            let (a, took) = policy.act(input, clock_s, deadline).map_err(|e| match e {
                 CallError::Stalled(d) => PolicyStop::Stalled(d.as_secs_f64()),
                 CallError::Lost => PolicyStop::Lost,
                 CallError::Failed(e) => PolicyStop::Failed(e),
@@ -157,6 +169,8 @@ impl RealtimePolicy {
         let handle = std::thread::Builder::new()
             .name("tacdiff-policy".into())
             .spawn(move || {
+                // The policy's clock: wall-clock seconds since the first observation.
+                let mut first: Option<std::time::Instant> = None;
                 while !s.load(Ordering::Relaxed) {
                     let obs = match i.read() {
                         Some((v, n)) if n > 0 => v,
@@ -169,7 +183,8 @@ impl RealtimePolicy {
                         std::thread::sleep(std::time::Duration::from_micros(100));
                         continue;
                     }
-                    match contain(|| policy.act(&obs)) {
+                    let clock_s = first.get_or_insert_with(std::time::Instant::now).elapsed().as_secs_f64();
+                    match contain(|| policy.act_at(&obs, clock_s)) {
                         // A non-finite action is handed on as it is: the executor's checks
                         // see it and stop the trial.
                         Ok(a) => o.write(&a),

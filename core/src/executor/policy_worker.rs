@@ -11,7 +11,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 enum Request {
-    Act(PolicyInput),
+    Act(PolicyInput, f64),
     Reset(u64),
 }
 
@@ -50,9 +50,9 @@ impl PolicyWorker {
             .spawn(move || {
                 while let Ok(req) = requests.recv() {
                     let reply = match req {
-                        Request::Act(input) => {
+                        Request::Act(input, clock_s) => {
                             let t0 = Instant::now();
-                            let a = contain(|| policy.act(&input));
+                            let a = contain(|| policy.act_at(&input, clock_s));
                             Reply::Act(a, t0.elapsed())
                         }
                         Request::Reset(seed) => {
@@ -101,13 +101,14 @@ impl PolicyWorker {
         }
     }
 
-    /// One action and the time the policy itself took.
+    /// One action at the policy's clock `clock_s` [s], and the time the policy itself took.
     pub fn act(
         &mut self,
         input: &PolicyInput,
+        clock_s: f64,
         deadline: Duration,
     ) -> Result<(PolicyOutput, Duration), CallError> {
-        match self.call(Request::Act(*input), deadline)? {
+        match self.call(Request::Act(*input, clock_s), deadline)? {
             Reply::Act(Ok(a), took) => Ok((a, took)),
             Reply::Act(Err(e), _) => Err(CallError::Failed(e)),
             Reply::Reset => Err(CallError::Lost),

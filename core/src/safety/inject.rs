@@ -199,11 +199,12 @@ struct FaultyPolicy {
     clock: Clock,
 }
 
-impl Policy for FaultyPolicy {
-    fn reset(&mut self, seed: u64) {
-        self.inner.reset(seed);
-    }
-    fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
+impl FaultyPolicy {
+    /// `call` on the inner policy, with the faults active now applied around it.
+    fn faulty(
+        &mut self,
+        call: impl FnOnce(&mut dyn Policy) -> Result<PolicyOutput, PluginError>,
+    ) -> Result<PolicyOutput, PluginError> {
         let now = self.clock.now_s();
         let p = self.clock.period_s;
         if active(&self.faults, FaultKind::PolicyStall, now, p).is_some() {
@@ -212,7 +213,7 @@ impl Policy for FaultyPolicy {
             }
         }
         let t0 = Instant::now();
-        let a = self.inner.act(input)?;
+        let a = call(self.inner.as_mut())?;
         if let Some(f) = active(&self.faults, FaultKind::PolicySlow, now, p) {
             let extra = t0.elapsed().mul_f64(f.factor.unwrap_or(10.0) - 1.0);
             std::thread::sleep(extra);
@@ -221,5 +222,17 @@ impl Policy for FaultyPolicy {
             return Ok([f32::NAN; 6]);
         }
         Ok(a)
+    }
+}
+
+impl Policy for FaultyPolicy {
+    fn reset(&mut self, seed: u64) {
+        self.inner.reset(seed);
+    }
+    fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
+        self.faulty(|p| p.act(input))
+    }
+    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
+        self.faulty(|p| p.act_at(input, clock_s))
     }
 }

@@ -46,6 +46,27 @@ pub struct ModelConfig {
     pub leaky_slope: f64,
     /// Divisor of the residual branches of fc2 and fc3 (1.414, not sqrt 2).
     pub residual_div: f64,
+    /// Whether each observation carries the policy's clock as a 19th value (not in the paper;
+    /// `tacdiff train --clock`): the seconds since the hand-over to the policy primitive, and for
+    /// the previous observation that time minus [`CLOCK_LAG_S`]. The 18 paper values stay first.
+    pub clock: bool,
+}
+
+/// Values of one observation of the paper (f_ext, tau_ext, f_in, tau_in, v, omega).
+pub const PAPER_OBS_DIM: usize = 18;
+
+/// How much older the previous observation is than the current one: 6 ticks at 1 kHz [s] (the
+/// released buffer's -1 and -7).
+pub const CLOCK_LAG_S: f64 = 0.006;
+
+/// The network input of a clock model: o_curr, clock, o_prev, clock - [`CLOCK_LAG_S`], from the
+/// policy's 36 inputs (o_curr then o_prev) and its clock [s].
+pub fn clocked_input(input: &[f32; 2 * PAPER_OBS_DIM], clock_s: f64, out: &mut [f32; 2 * PAPER_OBS_DIM + 2]) {
+    let n = PAPER_OBS_DIM;
+    out[..n].copy_from_slice(&input[..n]);
+    out[n] = clock_s as f32;
+    out[n + 1..2 * n + 1].copy_from_slice(&input[n..]);
+    out[2 * n + 1] = (clock_s - CLOCK_LAG_S) as f32;
 }
 
 impl Default for ModelConfig {
@@ -71,6 +92,7 @@ impl ModelConfig {
             bn_eps: 1e-5,
             leaky_slope: 0.01,
             residual_div: 1.414,
+            clock: false,
         }
     }
 
@@ -116,6 +138,13 @@ impl ModelConfig {
             return bad(format!(
                 "obs_dim = {}, action_dim = {} (must be 1..=1024)",
                 self.obs_dim, self.action_dim
+            ));
+        }
+        if self.clock && self.obs_dim != PAPER_OBS_DIM + 1 {
+            return bad(format!(
+                "clock = true needs obs_dim = {} (the paper's {PAPER_OBS_DIM} values and the clock), not {}",
+                PAPER_OBS_DIM + 1,
+                self.obs_dim
             ));
         }
         if self.n_obs != 2 {

@@ -98,6 +98,8 @@ pub struct NativePolicy {
     calls: usize,
     action_dim: usize,
     step_bytes: usize,
+    /// Whether the model takes the policy's clock (`ModelConfig::clock`).
+    clock: bool,
 }
 
 impl NativePolicy {
@@ -137,6 +139,7 @@ impl NativePolicy {
             calls,
             action_dim: a,
             step_bytes,
+            clock: m.config.clock,
         })
     }
 
@@ -256,6 +259,27 @@ impl Policy for NativePolicy {
     }
 
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
+        if self.clock {
+            return Err(PluginError::Failed(
+                "the model takes the policy's clock (trained with --clock): call act_at".into(),
+            ));
+        }
+        self.act_inputs(input)
+    }
+
+    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
+        if !self.clock {
+            return self.act_inputs(input);
+        }
+        let mut x = [0.0f32; 38];
+        tacdiff_diffusion_model::clocked_input(input, clock_s, &mut x);
+        self.act_inputs(&x)
+    }
+}
+
+impl NativePolicy {
+    /// One action from the network's whole input (36 values, or 38 with the clock).
+    fn act_inputs(&mut self, input: &[f32]) -> Result<PolicyOutput, PluginError> {
         let y = self.act_slice(input)?;
         let mut out = [0.0f32; 6];
         if y.len() != out.len() {
@@ -322,9 +346,10 @@ impl NativeFactory {
         let opts = NativeOptions { threads, precision, trace: params.flag("trace"), seed, isa: None };
         let m = Model::load(Path::new(path))?;
         let c = &m.config;
-        if c.input_width() != 36 || c.obs_dim != 18 {
+        let fed = if c.clock { 19 } else { 18 };
+        if c.n_obs != 2 || c.obs_dim != fed {
             return Err(NativeError::Unsupported(format!(
-                "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2)",
+                "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2; 19 x 2 with the clock)",
                 c.input_width(),
                 c.obs_dim,
                 c.n_obs

@@ -266,3 +266,39 @@ fn bf16_on_every_isa_agrees() {
         assert!(e < 3e-2, "{isa:?}: {e}");
     }
 }
+
+#[test]
+fn a_clock_model_reads_the_clock_and_refuses_to_run_without_it() {
+    let d = std::env::temp_dir().join(format!("tacdiff-native-clock-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    let c = ModelConfig { clock: true, obs_dim: 19, normalise: false, ..ModelConfig::with_hidden(128) };
+    let m = Model::random(&c, 21).expect("model");
+    let path = d.join("clock.safetensors");
+    m.save(&path).expect("save");
+    let f = NativeFactory;
+    let mut pol =
+        f.create(&params(&path.display().to_string(), &[("seed", ParamValue::Integer(5))])).expect("create");
+    let input: [f32; 36] = obs(3).try_into().expect("36");
+    let e = pol.act(&input).err().expect("no clock");
+    assert!(e.to_string().contains("clock"), "{e}");
+    // Same seed, same observation: the action follows the clock, and equals the reference
+    // sampler on [o_curr, clock, o_prev, clock - 6 ms].
+    let s = Schedule::new(&m.config);
+    let mut actions = Vec::new();
+    for clock in [0.0, 2.5] {
+        pol.reset(5);
+        let a = pol.act_at(&input, clock).expect("act_at");
+        let mut x = [0.0f32; 38];
+        tacdiff_diffusion_model::clocked_input(&input, clock, &mut x);
+        assert_eq!(x[18], clock as f32);
+        assert_eq!(x[37], (clock - 0.006) as f32);
+        let mut rng = noise_rng(5);
+        let mut noise = vec![0.0f32; m.config.noise_len()];
+        fill_standard_normal(&mut rng, &mut noise);
+        let r = m.sample(&s, &x, &noise, None).expect("reference");
+        assert!(rel_err(&a, &r) < 1e-4, "clock {clock}: {a:?} vs {r:?}");
+        actions.push(a);
+    }
+    assert_ne!(actions[0], actions[1], "the clock changed nothing");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -12,16 +12,29 @@ use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Kind, Tensor};
 
 /// Training inputs and targets: rows of 36 inputs (current observation, then the one `lag`
-/// ticks back) and the 6-value action commanded at the current tick.
+/// ticks back; 38 with the clock after each) and the 6-value action commanded at the current
+/// tick.
 #[derive(Clone, Debug, Default)]
 pub struct TrainingSet {
-    /// Row-major [n, 36].
+    /// Row-major [n, 36] (or [n, 38] with the clock).
     pub inputs: Vec<f32>,
     /// Row-major [n, 6].
     pub actions: Vec<f32>,
+    /// Whether each observation carries the clock (`ModelConfig::clock`).
+    pub clock: bool,
 }
 
 impl TrainingSet {
+    /// An empty set whose rows carry the clock or not.
+    pub fn new(clock: bool) -> Self {
+        Self { clock, ..Self::default() }
+    }
+
+    /// Values per row: 36, or 38 with the clock.
+    pub fn width(&self) -> usize {
+        if self.clock { 38 } else { 36 }
+    }
+
     /// Samples.
     pub fn len(&self) -> usize {
         self.actions.len() / 6
@@ -34,14 +47,32 @@ impl TrainingSet {
 
     /// Adds the ticks of one episode for which `keep` is true and that have `lag` ticks of
     /// history (the released data buffer pairs sample k with sample k - 6).
-    pub fn push_episode(&mut self, states: &[[f32; 18]], actions: &[[f32; 6]], keep: &[bool], lag: usize) {
+    ///
+    /// With the clock, each observation is followed by its time since the episode's first kept
+    /// tick (the hand-over) [s], at `fps` frames per second.
+    pub fn push_episode(
+        &mut self,
+        states: &[[f32; 18]],
+        actions: &[[f32; 6]],
+        keep: &[bool],
+        lag: usize,
+        fps: f64,
+    ) {
         let n = states.len().min(actions.len()).min(keep.len());
+        let start = keep.iter().position(|k| *k).unwrap_or(0);
+        let clock = |k: usize| ((k as f64 - start as f64) / fps) as f32;
         for k in lag..n {
             if !keep[k] {
                 continue;
             }
             self.inputs.extend_from_slice(&states[k]);
+            if self.clock {
+                self.inputs.push(clock(k));
+            }
             self.inputs.extend_from_slice(&states[k - lag]);
+            if self.clock {
+                self.inputs.push(clock(k - lag));
+            }
             self.actions.extend_from_slice(&actions[k]);
         }
     }
@@ -54,7 +85,7 @@ impl TrainingSet {
         let keep = |v: &Vec<f32>, w: usize| -> Vec<f32> {
             v.chunks_exact(w).step_by(stride).flatten().copied().collect()
         };
-        self.inputs = keep(&self.inputs, 36);
+        self.inputs = keep(&self.inputs, self.width());
         self.actions = keep(&self.actions, 6);
     }
 }
@@ -160,8 +191,15 @@ pub fn train(
 ) -> Result<TrainOutcome, TorchError> {
     cfg.model.validate()?;
     let c = &cfg.model;
-    if c.input_width() != 36 || c.action_dim != 6 {
-        return Err(TorchError::Unsupported("training needs a 36 -> 6 model".into()));
+    if c.input_width() != data.width() || c.clock != data.clock || c.action_dim != 6 {
+        return Err(TorchError::Unsupported(format!(
+            "a {} -> {} model (clock {}) for rows of {} (clock {})",
+            c.input_width(),
+            c.action_dim,
+            c.clock,
+            data.width(),
+            data.clock
+        )));
     }
     if cfg.batch == 0 || cfg.epochs == 0 || cfg.val_every == 0 {
         return Err(TorchError::Option("batch, epochs and val_every must be positive".into()));
@@ -173,7 +211,7 @@ pub fn train(
         return Err(TorchError::Option(format!("validation fraction {} (0 <= f < 1)", cfg.val_fraction)));
     }
     let n = data.len();
-    if data.inputs.len() != 36 * n {
+    if data.inputs.len() != data.width() * n {
         return Err(TorchError::Input("training set: inputs and actions disagree in length".into()));
     }
     if let Some(i) = data.inputs.iter().chain(&data.actions).position(|v| !v.is_finite()) {
@@ -190,7 +228,7 @@ pub fn train(
     tch::manual_seed(cfg.seed as i64);
     let start = Instant::now();
 
-    let x_all = matrix(&data.inputs, 36);
+    let x_all = matrix(&data.inputs, data.width());
     let y_all = matrix(&data.actions, 6);
     let perm = Tensor::randperm(n as i64, (Kind::Int64, Device::Cpu));
     let (tr_idx, va_idx) = (perm.narrow(0, 0, n_train as i64), perm.narrow(0, n_train as i64, n_val as i64));

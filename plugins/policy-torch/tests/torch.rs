@@ -189,3 +189,44 @@ fn the_seeded_noise_stream_is_the_shared_one() {
     p.reseed(5);
     assert_eq!(p.act_slice(&obs).expect("after reseed"), got[0]);
 }
+
+#[test]
+fn a_clock_set_carries_the_time_since_the_hand_over_and_trains_a_clock_model() {
+    // 12 ticks at 1 kHz, the first 4 before the hand-over (not kept), lag 2.
+    let states: Vec<[f32; 18]> = (0..12).map(|k| [k as f32; 18]).collect();
+    let actions: Vec<[f32; 6]> = (0..12).map(|k| [k as f32 * 0.5; 6]).collect();
+    let keep: Vec<bool> = (0..12).map(|k| k >= 4).collect();
+    let mut set = TrainingSet::new(true);
+    set.push_episode(&states, &actions, &keep, 2, 1000.0);
+    assert_eq!((set.len(), set.width()), (8, 38));
+    let row = &set.inputs[..38];
+    assert_eq!((row[0], row[18], row[19], row[37]), (4.0, 0.0, 2.0, -0.002));
+    let last = &set.inputs[7 * 38..];
+    assert_eq!((last[0], last[18], last[37]), (11.0, 0.007, 0.005));
+    // An action that only the clock explains: a clock model learns it, and a paper model
+    // is refused on these rows.
+    let mut data = TrainingSet::new(true);
+    for e in 0..40 {
+        let n = 150;
+        let st: Vec<[f32; 18]> = (0..n).map(|k| [((e * 31 + k) % 7) as f32 * 0.1; 18]).collect();
+        let ac: Vec<[f32; 6]> = (0..n).map(|k| [if k < 80 { 2.0 } else { -2.0 }; 6]).collect();
+        data.push_episode(&st, &ac, &vec![true; n], 6, 1000.0);
+    }
+    let mut model =
+        ModelConfig { clock: true, obs_dim: 19, normalise: true, ..ModelConfig::with_hidden(128) };
+    let cfg = |model: &ModelConfig| TrainConfig {
+        model: model.clone(),
+        epochs: 10,
+        batch: 256,
+        val_every: 5,
+        threads: 1,
+        ..TrainConfig::default()
+    };
+    let out = train(&cfg(&model), &data, |_| {}, |_| {}).expect("clock training");
+    let vals: Vec<f64> = out.history.iter().filter_map(|r| r.val_loss).collect();
+    assert!(vals[vals.len() - 1] < vals[0], "{vals:?}");
+    model.clock = false;
+    model.obs_dim = 18;
+    let e = train(&cfg(&model), &data, |_| {}, |_| {}).err().expect("width mismatch");
+    assert!(e.to_string().contains("clock"), "{e}");
+}
