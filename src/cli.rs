@@ -141,6 +141,39 @@ pub enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Run an evaluation grid (policies x objects x seeded hole poses x trials) and write
+    /// results.csv, report.md (the paper's success table with its numbers beside each cell,
+    /// times, efficiency, filter ablation, success against the inference rate, end reasons) and
+    /// PNG plots into DIR.
+    ///
+    /// Each finished trial is stored at once: a rerun after a kill continues, never counting a
+    /// trial twice; a rerun with a changed config is refused unless --restart. `--shard I/N` runs
+    /// a deterministic slice (unit k of the grid belongs to shard k mod N), for a Slurm array or
+    /// a Kubernetes indexed Job; `tacdiff experiment merge` joins the shards. Examples:
+    ///   tacdiff experiment trees/experiments/smoke.yaml --out out/smoke --jobs 2
+    ///   tacdiff experiment trees/experiments/paper.yaml --out out/paper-3 --shard 3/8
+    ///   tacdiff experiment merge out/paper-* --out out/paper
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+    Experiment {
+        /// `merge`: join shards.
+        #[command(subcommand)]
+        action: Option<ExperimentCommand>,
+        /// The experiment config (YAML), e.g. trees/experiments/smoke.yaml.
+        #[arg(required = true)]
+        config: Option<PathBuf>,
+        /// The output folder (created, or continued).
+        #[arg(long, value_name = "DIR", required = true)]
+        out: Option<PathBuf>,
+        /// Parallel workers (1..=64).
+        #[arg(long, default_value_t = 1, value_parser = parse_jobs)]
+        jobs: usize,
+        /// Run only slice I of N (0 <= I < N), e.g. --shard $SLURM_ARRAY_TASK_ID/8.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Delete the results already in DIR (of any config) and start over.
+        #[arg(long)]
+        restart: bool,
+    },
     /// Record expert demonstrations into a LeRobot v3.0 dataset (Parquet, one frame per 1 kHz tick).
     ///
     /// Episode k runs from seed S + k; failed episodes are kept and marked. Rerunning on the same
@@ -295,6 +328,24 @@ pub struct TrainArgs {
     /// machine shared with other work, two threads were 4x slower per step (spin-waiting).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+}
+
+/// `tacdiff experiment` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Join the output folders of shards of one config (refused when their config hashes
+    /// differ) into DIR, and write its results.csv, report.md and plots.
+    Merge {
+        /// Shard output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The merged folder (created, or continued).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Delete what DIR holds first.
+        #[arg(long)]
+        restart: bool,
+    },
 }
 
 /// `tacdiff sim` subcommands.

@@ -21,6 +21,7 @@ pub mod control_law;
 pub mod diag;
 pub mod executor;
 pub mod files;
+pub mod runner;
 pub mod safety;
 pub mod script;
 pub mod success;

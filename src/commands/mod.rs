@@ -3,6 +3,7 @@
 mod collect;
 mod dataset;
 mod denoise;
+mod experiment;
 mod model;
 mod optimize;
 mod outputs;
@@ -70,6 +71,12 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Collect { task, episodes, out, jobs, set, restart, equivalent_for } => {
             collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart, equivalent_for })
         }
+        Command::Experiment { action, config, out, jobs, shard, restart } => match action {
+            Some(crate::cli::ExperimentCommand::Merge { dirs, out, restart }) => {
+                experiment::merge(&dirs, &out, restart)
+            }
+            None => experiment::run(experiment::ExperimentArgs { config, out, jobs, shard, restart }),
+        },
         Command::Train(args) => train::run(&args),
         Command::Dataset { action } => match action {
             crate::cli::DatasetCommand::Plot { dir, episode, out } => {

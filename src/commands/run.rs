@@ -2,15 +2,16 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use tacdiff_core::executor::{Trace, TrialOutcome};
+use tacdiff_core::executor::{Executor, Trace, TrialOutcome};
+use tacdiff_core::runner::{TrialError, TrialJob, TrialSink};
 use tacdiff_core::task::LoadedTask;
 use tacdiff_core::timing::TickTimer;
-use tacdiff_recorder::reason_text;
 use tacdiff_recorder::schema::OBSERVATION_NAMES;
 
 pub struct RunArgs {
@@ -62,6 +63,49 @@ struct Collected {
     errors: Vec<String>,
 }
 
+/// Collects `tacdiff run`'s trials: writes each trace, counts successes for the bar.
+struct RunSink<'a> {
+    seeds: &'a [u64],
+    trace_dir: Option<&'a Path>,
+    bar: &'a ProgressBar,
+    collected: Mutex<Collected>,
+    successes: AtomicUsize,
+}
+
+impl RunSink<'_> {
+    fn tick(&self) {
+        self.bar.inc(1);
+        let done = self.bar.position().max(1);
+        self.bar.set_message(format!(
+            "{:.0} % success",
+            100.0 * self.successes.load(Ordering::Relaxed) as f64 / done as f64
+        ));
+    }
+}
+
+impl TrialSink for RunSink<'_> {
+    fn finished(&self, job: usize, o: TrialOutcome, exec: &Executor) -> ControlFlow<()> {
+        let seed = self.seeds.get(job).copied().unwrap_or(o.seed);
+        if let Some(dir) = self.trace_dir
+            && let Err(e) = write_trace(dir, seed, exec.trace())
+        {
+            lock(&self.collected).errors.push(format!("trace of seed {seed}: {e}"));
+        }
+        if o.success {
+            self.successes.fetch_add(1, Ordering::Relaxed);
+        }
+        lock(&self.collected).outcomes.push(o);
+        self.tick();
+        ControlFlow::Continue(())
+    }
+
+    fn failed(&self, e: TrialError) -> ControlFlow<()> {
+        lock(&self.collected).errors.push(e.message);
+        self.tick();
+        ControlFlow::Continue(())
+    }
+}
+
 fn run_trials(
     task: &LoadedTask,
     seeds: &[u64],
@@ -69,50 +113,18 @@ fn run_trials(
     trace_dir: Option<&Path>,
     bar: &ProgressBar,
 ) -> Result<Collected, String> {
-    let registry_for = || crate::registry::registry().0;
-    let next = AtomicUsize::new(0);
-    let collected = Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new() });
-    let successes = AtomicUsize::new(0);
-    let worker = || -> Result<(), String> {
-        let mut registry = registry_for();
-        for lib in &task.spec.plugins {
-            let path = tacdiff_core::tree::load::relative(&task.path, lib);
-            registry.load(&path).map_err(|e| format!("plugin library {}: {e}", path.display()))?;
-        }
-        let mut exec = task.build_executor(&registry, trace_dir.is_some()).map_err(|d| d.to_string())?;
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(&seed) = seeds.get(i) else { return Ok(()) };
-            match exec.run_trial(seed) {
-                Ok(o) => {
-                    if let Some(dir) = trace_dir
-                        && let Err(e) = write_trace(dir, seed, exec.trace())
-                    {
-                        lock(&collected).errors.push(format!("trace of seed {seed}: {e}"));
-                    }
-                    if o.success {
-                        successes.fetch_add(1, Ordering::Relaxed);
-                    }
-                    lock(&collected).outcomes.push(o);
-                }
-                Err(e) => lock(&collected).errors.push(format!("seed {seed}: {e}")),
-            }
-            bar.inc(1);
-            let done = bar.position().max(1);
-            bar.set_message(format!(
-                "{:.0} % success",
-                100.0 * successes.load(Ordering::Relaxed) as f64 / done as f64
-            ));
-        }
+    let sink = RunSink {
+        seeds,
+        trace_dir,
+        bar,
+        collected: Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new() }),
+        successes: AtomicUsize::new(0),
     };
-    let results: Vec<Result<(), String>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..jobs.max(1)).map(|_| s.spawn(worker)).collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err("a worker panicked".into()))).collect()
-    });
-    for r in results {
-        r?;
-    }
-    let mut c = collected.into_inner().unwrap_or_else(|p| p.into_inner());
+    let trial_jobs: Vec<TrialJob> = seeds.iter().map(|&s| TrialJob::plain(0, s)).collect();
+    let registry = || crate::registry::registry().0;
+    tacdiff_core::runner::run_trials(&[task], &registry, &trial_jobs, jobs, trace_dir.is_some(), &sink)
+        .map_err(|e| e.to_string())?;
+    let mut c = sink.collected.into_inner().unwrap_or_else(|p| p.into_inner());
     c.outcomes.sort_by_key(|o| o.seed);
     Ok(c)
 }
@@ -190,7 +202,7 @@ fn summarise(
         let results: Vec<_> = c
             .outcomes
             .iter()
-            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "peaks": o.peaks}))
+            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "end": o.end_text(), "ended_in": o.context, "peaks": o.peaks}))
             .collect();
         let mut peaks = tacdiff_core::safety::Peaks::default();
         for o in &c.outcomes {
@@ -227,7 +239,7 @@ fn summarise(
                 if o.success { "success" } else { "failure" },
                 o.time_s,
                 o.depth_m * 1e3,
-                reason_text(&o.reason)
+                o.end_text()
             );
         }
         println!(

@@ -17,7 +17,7 @@ mod policy_worker;
 mod slot;
 mod trace;
 
-pub use end::EndReason;
+pub use end::{EndContext, EndReason};
 pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
 pub use policy_worker::{CallError, PolicyWorker};
 pub use slot::SeqSlot;
@@ -55,6 +55,9 @@ pub struct TrialOutcome {
     pub ticks: u64,
     /// Final depth along the judged hole's axis [m].
     pub depth_m: f64,
+    /// What was running when the trial ended (node, primitive phase, time limit), for the
+    /// end reason's full text ([`TrialOutcome::end_text`]).
+    pub context: EndContext,
     /// Final error against the goal pose (hole frame) [m, rad].
     pub goal_error: [f64; 6],
     /// Compute time per tick (driver excluded).
@@ -111,6 +114,13 @@ struct Equivalent {
     primitive: Box<dyn Primitive>,
     command: Command,
     started: bool,
+}
+
+impl TrialOutcome {
+    /// Why it ended and what was running then ([`EndReason::describe`]).
+    pub fn end_text(&self) -> String {
+        self.reason.describe(&self.context, self.time_s, self.depth_m)
+    }
 }
 
 /// State carried from tick to tick, preallocated.
@@ -268,6 +278,13 @@ impl Executor {
     /// Runs one trial from `seed`. Errors inside the trial end it and are reported in the
     /// outcome; only a driver that cannot start returns `Err`.
     pub fn run_trial(&mut self, seed: u64) -> Result<TrialOutcome, DriverError> {
+        self.run_trial_seeded(seed, seed)
+    }
+
+    /// [`Executor::run_trial`] with the policy's sampling noise seeded apart: `seed` sets the
+    /// world (the hole perturbation), `policy_seed` the policy, so repeated trials of one pose
+    /// differ only in the policy's sampling. `run_trial(s)` is `run_trial_seeded(s, s)`.
+    pub fn run_trial_seeded(&mut self, seed: u64, policy_seed: u64) -> Result<TrialOutcome, DriverError> {
         let setup = self.driver.start_trial(seed)?;
         let judged_hole = setup.true_hole.unwrap_or(self.config.hole);
         self.tree.reset();
@@ -289,7 +306,7 @@ impl Executor {
                 }
             }
             if let Some(w) = self.worker.as_mut() {
-                match w.reset(seed, self.loop_state.inference_deadline) {
+                match w.reset(policy_seed, self.loop_state.inference_deadline) {
                     Ok(()) => {}
                     Err(CallError::Stalled(d)) => {
                         early_end =
@@ -303,7 +320,7 @@ impl Executor {
                 self.policy = w.into_policy();
             }
             if let Some(mut p) = self.policy.take() {
-                p.reset(seed);
+                p.reset(policy_seed);
                 self.loop_state.realtime_policy = Some(RealtimePolicy::start(p));
             }
         }
@@ -323,6 +340,9 @@ impl Executor {
         let mut ticks = 0u64;
         let mut first = true;
         let mut start_pose = Pose::identity();
+        // The last leaf that wrote the command and its phase: copies, so the loop stays
+        // allocation-free; named after the trial.
+        let mut last_leaf: Option<(u32, &'static str)> = None;
         // A stop that starts near the limit still runs to its end.
         while early_end.is_none() && (ticks < limit_ticks || self.loop_state.stop.is_some()) {
             let ls = &mut self.loop_state;
@@ -340,6 +360,9 @@ impl Executor {
             let time_s = ticks as f64 * ls.period_s;
             let t0 = Instant::now();
             let result = self.compute(time_s);
+            if let Some(leaf) = self.tree.active_leaf() {
+                last_leaf = Some((leaf, self.tree.active_phase()));
+            }
             let ls = &mut self.loop_state;
             let elapsed = t0.elapsed().as_nanos() as u64;
             // In virtual time the policy's inference is simulated: count the executor's own work.
@@ -398,7 +421,18 @@ impl Executor {
             self.policy = rt.stop();
         }
         let err = goal_error(&judged_hole, &ls.state.pose, self.config.success.depth_m);
+        let node = last_leaf.and_then(|(leaf, _)| self.tree.leaf_node(leaf));
+        let context = EndContext {
+            node: node.map(|n| n.label.clone()),
+            node_path: node.map(|n| {
+                let file = n.source.file().file_name().map(|f| f.to_string_lossy().into_owned());
+                format!("{} {}", file.unwrap_or_default(), n.path)
+            }),
+            phase: last_leaf.map(|(_, p)| p.to_string()).filter(|p| !p.is_empty()),
+            time_limit_s: self.config.time_limit_s,
+        };
         Ok(TrialOutcome {
+            context,
             seed,
             success: reason == EndReason::Success,
             reason,

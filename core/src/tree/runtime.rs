@@ -278,6 +278,11 @@ impl TreeRuntime {
         }
     }
 
+    /// The node of leaf `id` (as [`TreeRuntime::active_leaf`] numbers them).
+    pub fn leaf_node(&self, id: u32) -> Option<&super::load::NodeDef> {
+        self.leaves.get(id as usize).map(|l| &self.def.nodes[l.node])
+    }
+
     /// Labels of all leaves, by leaf index.
     pub fn leaf_labels(&self) -> Vec<String> {
         self.leaves.iter().map(|l| self.def.nodes[l.node].label.clone()).collect()
