@@ -27,6 +27,11 @@ pub const FILTER_DROP_PP: f64 = 9.15;
 /// The paper's inference rates [Hz] of DF1..DF4 (RTX 3090).
 pub const RATES_HZ: [(&str, f64); 4] = [("DF1", 503.8), ("DF2", 297.5), ("DF3", 141.8), ("DF4", 51.2)];
 
+/// Whether `object` is one of the paper's novel objects (not the one it trained on).
+pub fn is_novel(object: &str) -> bool {
+    object != TRAINED_OBJECT && OBJECTS.iter().any(|(o, _)| *o == object)
+}
+
 /// The paper's success [%] of `row` on `object`, when it reports one.
 pub fn success(row: &str, object: &str) -> Option<f64> {
     let col = OBJECTS.iter().position(|(o, _)| *o == object)?;

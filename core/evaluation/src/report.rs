@@ -27,12 +27,12 @@ impl ReportRow<'_> {
         self.by_object.get(object).map(|r| Stats::of(r.iter().copied()))
     }
 
-    /// Stats over all objects, or over the novel ones.
+    /// Stats over all objects, or over the paper's novel ones (Key, Cyl-S, Cyl-L, Prism).
     pub fn pooled(&self, novel_only: bool) -> Stats {
         Stats::of(
             self.by_object
                 .iter()
-                .filter(|(o, _)| !novel_only || o.as_str() != paper::TRAINED_OBJECT)
+                .filter(|(o, _)| !novel_only || paper::is_novel(o))
                 .flat_map(|(_, r)| r.iter().copied()),
         )
     }
