@@ -1,0 +1,47 @@
+name: paper
+description: >
+  The paper's evaluation (TacDiffusion, success table): the expert and DF1..DF4 (N = 128, 256,
+  512, 1024, trained on the Cuboid's wiggle and push phases) on the Cuboid and the four novel
+  objects, 50 seeded hole poses x 2 trials each, every diffusion model at the paper's inference
+  rate in virtual time with the DS filter, and the filter ablation: the same trials with `hold`
+  (no filter). The models are not in the repository: train them (README, Training) and put them
+  at trees/models/cuboid-dfN/model.safetensors; a missing one is an error naming the file.
+seeds:
+  # Evaluation seeds start at 100000: demonstrations (tacdiff collect, seeds 0..) and
+  # optimisation (tacdiff optimize, seeds 1000..) use the seeds below, so no evaluated pose was
+  # seen in training or tuning.
+  evaluation_base: 100000
+  poses: 50
+trials_per_pose: 2
+objects: [cuboid, key, cyl-s, cyl-l, prism]
+policies:
+  # Deterministic: each pose runs once and counts for both of its trials.
+  - label: expert
+    paper: expert
+    task: ../tasks/{object}-expert.yaml
+  # The paper's rates (RTX 3090): DF1 503.8, DF2 297.5, DF3 141.8, DF4 51.2 Hz. Native backend,
+  # exact f32 weights; add `variants: [f16]` (within 1e-3 of the reference on DF3) to compare.
+  - label: DF1
+    paper: DF1
+    task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df1/model.safetensors
+    rates_hz: [503.8]
+    filters: [ds, hold]
+  - label: DF2
+    paper: DF2
+    task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df2/model.safetensors
+    rates_hz: [297.5]
+    filters: [ds, hold]
+  - label: DF3
+    paper: DF3
+    task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df3/model.safetensors
+    rates_hz: [141.8]
+    filters: [ds, hold]
+  - label: DF4
+    paper: DF4
+    task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df4/model.safetensors
+    rates_hz: [51.2]
+    filters: [ds, hold]
