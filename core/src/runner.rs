@@ -34,12 +34,20 @@ impl TrialJob {
 pub struct TrialError {
     /// Index of the job.
     pub job: usize,
+    /// Its world seed.
+    pub seed: u64,
     /// What went wrong.
     pub message: String,
 }
 
 /// Receives the trials as they end, on the worker thread that ran them (in any order).
 pub trait TrialSink: Sync {
+    /// Called once for each executor a worker builds, before its first trial (to attach what
+    /// the task file does not say, such as `collect`'s equivalent-action reference). An error
+    /// stops the run.
+    fn prepare(&self, _exec: &mut Executor, _registry: &Registry) -> Result<(), String> {
+        Ok(())
+    }
     /// Trial `job` (an index into the jobs) ended. `exec` is the executor that ran it (its trace,
     /// when recorded, is the trial's). `Break` stops the run after the trials in progress.
     fn finished(&self, job: usize, outcome: TrialOutcome, exec: &Executor) -> ControlFlow<()>;
@@ -61,6 +69,9 @@ pub enum RunnerError {
     /// A task's executor could not be built.
     #[error("{0}")]
     Build(#[from] crate::diag::Diagnostics),
+    /// The sink could not prepare an executor.
+    #[error("{0}")]
+    Prepare(String),
     /// A worker thread panicked.
     #[error("a worker thread panicked")]
     Panicked,
@@ -71,6 +82,7 @@ fn build(
     task: &LoadedTask,
     registry_factory: &(dyn Fn() -> Registry + Sync),
     record_trace: bool,
+    sink: &dyn TrialSink,
 ) -> Result<Executor, RunnerError> {
     let mut registry = registry_factory();
     for lib in &task.spec.plugins {
@@ -79,7 +91,9 @@ fn build(
             .load(&path)
             .map_err(|e| RunnerError::Plugin { path: path.display().to_string(), message: e.to_string() })?;
     }
-    Ok(task.build_executor(&registry, record_trace)?)
+    let mut exec = task.build_executor(&registry, record_trace)?;
+    sink.prepare(&mut exec, &registry).map_err(RunnerError::Prepare)?;
+    Ok(exec)
 }
 
 /// Runs `jobs` over `workers` threads. Jobs are taken in order, so a worker that runs jobs of
@@ -103,7 +117,7 @@ pub fn run_trials(
             let Some(job) = jobs.get(i) else { return Ok(()) };
             let Some(task) = tasks.get(job.task) else {
                 let message = format!("job {i} names task {} of {}", job.task, tasks.len());
-                if sink.failed(TrialError { job: i, message }).is_break() {
+                if sink.failed(TrialError { job: i, seed: job.seed, message }).is_break() {
                     stop.store(true, Ordering::Relaxed);
                 }
                 continue;
@@ -111,7 +125,7 @@ pub fn run_trials(
             if current.as_ref().map(|(t, _)| *t) != Some(job.task) {
                 // Drop the old executor (its simulator) before building the next.
                 drop(current.take());
-                match build(task, registry_factory, record_trace) {
+                match build(task, registry_factory, record_trace, sink) {
                     Ok(e) => current = Some((job.task, e)),
                     Err(e) => {
                         stop.store(true, Ordering::Relaxed);
@@ -122,7 +136,7 @@ pub fn run_trials(
             let Some((_, exec)) = current.as_mut() else { continue };
             let flow = match exec.run_trial_seeded(job.seed, job.policy_seed) {
                 Ok(o) => sink.finished(i, o, exec),
-                Err(e) => sink.failed(TrialError { job: i, message: format!("seed {}: {e}", job.seed) }),
+                Err(e) => sink.failed(TrialError { job: i, seed: job.seed, message: e.to_string() }),
             };
             if flow.is_break() {
                 stop.store(true, Ordering::Relaxed);

@@ -100,7 +100,7 @@ impl TrialSink for RunSink<'_> {
     }
 
     fn failed(&self, e: TrialError) -> ControlFlow<()> {
-        lock(&self.collected).errors.push(e.message);
+        lock(&self.collected).errors.push(format!("seed {}: {}", e.seed, e.message));
         self.tick();
         ControlFlow::Continue(())
     }

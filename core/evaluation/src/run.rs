@@ -187,7 +187,7 @@ impl TrialSink for Sink<'_> {
             let c = &self.grid.cells[u.cell];
             format!("{} on {}, pose {} trial {}: ", c.row(), c.object, u.pose, u.trial)
         });
-        self.error(format!("{at}{}", e.message));
+        self.error(format!("{at}seed {}: {}", e.seed, e.message));
         self.report();
         ControlFlow::Continue(())
     }

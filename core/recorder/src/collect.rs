@@ -9,16 +9,17 @@ use crate::writer::{
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 use tacdiff_core::command::{Command, FeedForward};
-use tacdiff_core::executor::{EndReason, Trace, TrialOutcome};
+use tacdiff_core::executor::{EndReason, Executor, Trace, TrialOutcome};
 use tacdiff_core::observation::Observation;
 use tacdiff_core::params::{ExprContext, Params};
 use tacdiff_core::plugin::Registry;
 use tacdiff_core::primitive::TickContext;
 use tacdiff_core::robot::RobotState;
+use tacdiff_core::runner::{TrialError, TrialJob, TrialSink, run_trials};
 use tacdiff_core::script::{ScriptEngine, ScriptLimits, Signals};
 use tacdiff_core::spatial::Pose;
 use tacdiff_core::task::LoadedTask;
@@ -218,6 +219,45 @@ enum Msg {
     Failed(String),
 }
 
+/// Hands `collect`'s trials from the runner's workers to the writing thread, in any order.
+struct CollectSink<'a> {
+    tx: mpsc::Sender<Msg>,
+    first: u64,
+    base_seed: u64,
+    stop: &'a AtomicBool,
+    equivalent: Option<&'a EquivalentReference>,
+}
+
+impl TrialSink for CollectSink<'_> {
+    fn prepare(&self, exec: &mut Executor, registry: &Registry) -> std::result::Result<(), String> {
+        let Some(eq) = self.equivalent else { return Ok(()) };
+        let reference = registry
+            .primitive(&eq.primitive)
+            .ok_or_else(|| format!("no primitive `{}`", eq.primitive))
+            .and_then(|f| f.create(&eq.params).map_err(|e| format!("{}: {e}", eq.primitive)))
+            .map_err(|m| format!("equivalent reference: {m}"))?;
+        exec.set_equivalent_reference(reference);
+        Ok(())
+    }
+
+    fn finished(&self, job: usize, outcome: TrialOutcome, exec: &Executor) -> ControlFlow<()> {
+        let k = self.first + job as u64;
+        let msg = Msg::Done { k, outcome: Box::new(outcome), trace: exec.trace().clone() };
+        if self.tx.send(msg).is_err() || self.stop.load(Ordering::Relaxed) {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+
+    fn failed(&self, e: TrialError) -> ControlFlow<()> {
+        let k = self.first + e.job as u64;
+        let seed = self.base_seed.wrapping_add(k);
+        let _ = self.tx.send(Msg::Failed(format!("episode {k} (seed {seed}): {}", e.message)));
+        ControlFlow::Break(())
+    }
+}
+
 /// Records expert demonstrations of `task` into the LeRobot dataset at `out_dir` until it holds
 /// `options.episodes` episodes. Episode k runs from seed `task.spec.seed + k` on one of
 /// `options.jobs` workers, each with its own registry (from `registry_factory`, plus the task's
@@ -246,7 +286,6 @@ where
     let first = writer.next_episode();
     let target = options.episodes.max(first);
     let mut successes = writer.episodes().filter(|e| e.success).count() as u64;
-    let next = AtomicU64::new(first);
     let stop = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Msg>();
     let base_seed = task.spec.seed;
@@ -256,61 +295,23 @@ where
     let mut recorded = 0u64;
     let mut robot_s = 0.0;
     let mut stopped = false;
-    let jobs = options.jobs.max(1).min((target - first).max(1) as usize);
+    let trial_jobs: Vec<TrialJob> =
+        (first..target).map(|k| TrialJob::plain(0, base_seed.wrapping_add(k))).collect();
+    let sink = CollectSink { tx, first, base_seed, stop: &stop, equivalent: options.equivalent.as_ref() };
     std::thread::scope(|s| {
         if first < target {
-            for _ in 0..jobs {
-                let tx = tx.clone();
-                let (next, stop, factory) = (&next, &stop, &registry_factory);
-                s.spawn(move || {
-                    let mut registry = factory();
-                    for lib in &task.spec.plugins {
-                        let path = tacdiff_core::tree::load::relative(&task.path, lib);
-                        if let Err(e) = registry.load(&path) {
-                            let _ = tx.send(Msg::Failed(format!("plugin library {}: {e}", path.display())));
-                            return;
-                        }
-                    }
-                    let mut exec = match task.build_executor(&registry, true) {
-                        Ok(e) => e,
-                        Err(d) => {
-                            let _ = tx.send(Msg::Failed(d.to_string()));
-                            return;
-                        }
-                    };
-                    if let Some(eq) = &options.equivalent {
-                        let reference = registry
-                            .primitive(&eq.primitive)
-                            .ok_or_else(|| format!("no primitive `{}`", eq.primitive))
-                            .and_then(|f| f.create(&eq.params).map_err(|e| format!("{}: {e}", eq.primitive)));
-                        match reference {
-                            Ok(r) => exec.set_equivalent_reference(r),
-                            Err(m) => {
-                                let _ = tx.send(Msg::Failed(format!("equivalent reference: {m}")));
-                                return;
-                            }
-                        }
-                    }
-                    while !stop.load(Ordering::Relaxed) {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        if k >= target {
-                            return;
-                        }
-                        let seed = base_seed.wrapping_add(k);
-                        let msg = match exec.run_trial(seed) {
-                            Ok(outcome) => {
-                                Msg::Done { k, outcome: Box::new(outcome), trace: exec.trace().clone() }
-                            }
-                            Err(e) => Msg::Failed(format!("episode {k} (seed {seed}): {e}")),
-                        };
-                        if tx.send(msg).is_err() {
-                            return;
-                        }
-                    }
-                });
-            }
+            let failures = sink.tx.clone();
+            let sink = sink;
+            let (jobs, factory) = (&trial_jobs, &registry_factory);
+            s.spawn(move || {
+                let registry: &(dyn Fn() -> Registry + Sync) = factory;
+                if let Err(e) = run_trials(&[task], registry, jobs, options.jobs, true, &sink) {
+                    let _ = failures.send(Msg::Failed(e.to_string()));
+                }
+            });
+        } else {
+            drop(sink);
         }
-        drop(tx);
         // Write in episode order; finishes out of order wait in `pending`.
         let mut pending: BTreeMap<u64, (Box<TrialOutcome>, Trace)> = BTreeMap::new();
         for msg in rx {
