@@ -10,9 +10,12 @@
 
 use cmaes::{CMAESOptions, DVector, ParallelObjectiveFunction};
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::sync::Mutex;
+use tacdiff_core::executor::{Executor, TrialOutcome};
 use tacdiff_core::params::ParamValue;
 use tacdiff_core::plugin::Registry;
+use tacdiff_core::runner::{TrialError, TrialJob, TrialSink, run_trials};
 use tacdiff_core::task::LoadedTask;
 use tacdiff_core::tree::load::NodeKind;
 
@@ -231,21 +234,42 @@ pub fn trial_cost(success: bool, time_s: f64, time_limit_s: f64, goal_error: &[f
     }
 }
 
-/// Runs `seeds` trials of `task` and returns the mean cost.
+/// Sums the costs of a candidate's trials as the runner hands them over.
+struct CostSink<'a> {
+    task: &'a LoadedTask,
+    acc: std::sync::Mutex<(f64, usize, Option<String>)>,
+}
+
+impl TrialSink for CostSink<'_> {
+    fn finished(&self, _job: usize, o: TrialOutcome, _exec: &Executor) -> ControlFlow<()> {
+        let spec = &self.task.spec;
+        let c = trial_cost(o.success, o.time_s, spec.time_limit_s, &o.goal_error, spec.success.depth_m);
+        let mut acc = self.acc.lock().unwrap_or_else(|p| p.into_inner());
+        acc.0 += c;
+        acc.1 += usize::from(o.success);
+        ControlFlow::Continue(())
+    }
+
+    fn failed(&self, e: TrialError) -> ControlFlow<()> {
+        self.acc.lock().unwrap_or_else(|p| p.into_inner()).2.get_or_insert(e.message);
+        ControlFlow::Break(())
+    }
+}
+
+/// Runs `seeds` trials of `task` and returns the mean cost, through the one trial runner
+/// ([`tacdiff_core::runner`]) on one worker: candidates run in parallel, a candidate's trials in
+/// seed order, so its cost is summed in the same order every time.
 pub fn evaluate(
     task: &LoadedTask,
     registry: &Registry,
     seeds: &[u64],
 ) -> Result<Evaluation, ExperimentError> {
-    let mut exec = task.build_executor(registry, false).map_err(|d| err(d.to_string()))?;
-    let (mut sum, mut ok) = (0.0, 0);
-    for &s in seeds {
-        let o = exec.run_trial(s).map_err(|e| err(e.to_string()))?;
-        if o.success {
-            ok += 1;
-        }
-        sum +=
-            trial_cost(o.success, o.time_s, task.spec.time_limit_s, &o.goal_error, task.spec.success.depth_m);
+    let sink = CostSink { task, acc: std::sync::Mutex::new((0.0, 0, None)) };
+    let jobs: Vec<TrialJob> = seeds.iter().map(|&s| TrialJob::plain(0, s)).collect();
+    run_trials(&[task], &|| registry.clone(), &jobs, 1, false, &sink).map_err(|e| err(e.to_string()))?;
+    let (sum, ok, failure) = sink.acc.into_inner().unwrap_or_else(|p| p.into_inner());
+    if let Some(m) = failure {
+        return Err(err(m));
     }
     Ok(Evaluation { cost: sum / seeds.len().max(1) as f64, successes: ok, trials: seeds.len() })
 }
