@@ -140,15 +140,23 @@ fn delays(n: usize, max_ms: u64) -> Vec<u64> {
 #[test]
 fn a_run_killed_at_random_moments_resumes_to_the_same_results() {
     let dir = scratch("experiment", "kill");
-    let cfg = point_mass_config(&dir, 500);
+    // A debug build runs a point-mass trial about a hundred times slower.
+    let poses: u32 = if cfg!(debug_assertions) { 16 } else { 500 };
+    let cfg = point_mass_config(&dir, poses);
     let cfg_s = cfg.to_str().unwrap_or_default();
     let whole = dir.join("whole");
+    let started = std::time::Instant::now();
     ok(&experiment(&[cfg_s, "--out", whole.to_str().unwrap_or_default(), "--jobs", "2"]));
+    let whole_ms = started.elapsed().as_millis() as u64;
     let reference = read(&whole.join("results.csv"));
-    assert_eq!(keys(&reference).len(), 2 * 500 * 2);
+    // Two cells x poses x 2 trials rows; the point-mass expert is deterministic, so one run a pose.
+    let (rows, runs) = (2 * poses as usize * 2, 2 * poses as usize);
+    assert_eq!(keys(&reference).len(), rows);
 
     let killed = dir.join("killed");
-    let ds = delays(6, 700);
+    // Six kills of a third of an uninterrupted run at most: together about one run, so the
+    // kills fall at the start, in the middle and (sometimes) after the end.
+    let ds = delays(6, (whole_ms / 3).max(20));
     for d in &ds {
         let mut child = Command::new(bin())
             .args(["experiment", cfg_s, "--out", killed.to_str().unwrap_or_default(), "--jobs", "2"])
@@ -169,6 +177,7 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_results() {
     std::fs::create_dir_all(&trials).expect("trials folder");
     std::fs::write(trials.join(".tmp-4242-c0000-p000003-t000.json"), b"{\"cell\":0,\"po").expect("torn temp");
     std::fs::write(trials.join("c0001-p000007-t000.json"), b"{\"cell\":1,\"pose\":7,").expect("torn trial");
+    eprintln!("uninterrupted run {whole_ms} ms");
     let o = experiment(&[cfg_s, "--out", killed.to_str().unwrap_or_default(), "--jobs", "2"]);
     ok(&o);
     assert!(text(&o.stderr).contains("removed"), "the torn files were not reported:\n{}", text(&o.stderr));
@@ -178,7 +187,7 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_results() {
     // A finished folder reruns nothing.
     let o = experiment(&[cfg_s, "--out", killed.to_str().unwrap_or_default()]);
     ok(&o);
-    assert!(text(&o.stdout).contains("1000 already stored, 0 run now"), "{}", text(&o.stdout));
+    assert!(text(&o.stdout).contains(&format!("{runs} already stored, 0 run now")), "{}", text(&o.stdout));
 }
 
 #[test]
@@ -372,6 +381,30 @@ fn bad_configs_name_the_file_line_and_column() {
     assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(err.starts_with(&format!("{f}:3:1: unknown field `object`")), "{err}");
+
+    // An override the task refuses points at the config key that made it.
+    let task = root().join("trees/tasks/point-mass-expert.yaml");
+    std::fs::write(
+        &bad,
+        format!(
+            "seeds: {{evaluation_base: 100000, poses: 1}}\ntrials_per_pose: 1\nobjects: [point-mass]\npolicies:\n  \
+             - label: pm\n    task: {t}\n    model: {t}\n",
+            t = task.display()
+        ),
+    )
+    .expect("written");
+    let o = experiment(&[
+        bad.to_str().unwrap_or_default(),
+        "--out",
+        dir.join("out").to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(
+        err.starts_with(&format!("{f}:7:5: --set policy.params.model="))
+            && err.contains("(an override of this entry)"),
+        "{err}"
+    );
 
     let o = experiment(&["trees/experiments/smoke.yaml", "--out", "/tmp/x", "--shard", "2/2"]);
     assert_eq!(o.status.code(), Some(1));

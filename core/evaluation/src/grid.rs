@@ -1,7 +1,7 @@
 //! The config expanded: cells (policy x variant x rate x filter x object, each a loaded task),
 //! their trial units (pose x trial), the config hash, and deterministic shards of the units.
 
-use crate::config::ExperimentConfig;
+use crate::config::{ConfigFile, ExperimentConfig};
 use crate::error::EvalError;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -120,19 +120,31 @@ fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     h
 }
 
-/// Errors `--set` parsing reports at `<command line>` belong to the config entry that set them.
-fn relocate(d: Diagnostics, cfg: &ExperimentConfig, entry: usize) -> Diagnostics {
-    let at = cfg.source.error(&format!("policies[{entry}]"), "");
+/// Errors a task reports about its overrides (at `<command line>`, column = the override's
+/// number) belong to the config key that made that override (`origins`); errors the task's own
+/// checks find after the overrides say which entry's overrides were applied.
+fn relocate(d: Diagnostics, cfg: &ExperimentConfig, entry: usize, origins: &[String]) -> Diagnostics {
+    let entry_at = cfg.source.error(&format!("policies[{entry}]"), "");
     Diagnostics(
         d.0.into_iter()
             .map(|x| {
                 if x.file == std::path::Path::new("<command line>") {
-                    Diagnostic {
-                        message: format!("{} (from this entry's overrides)", x.message),
-                        ..at.clone()
-                    }
+                    let key = origins
+                        .get(x.col.saturating_sub(1))
+                        .filter(|_| x.message.starts_with("--set"))
+                        .map_or_else(|| format!("policies[{entry}]"), Clone::clone);
+                    cfg.source.error(&key, format!("{} (an override of this entry)", x.message))
                 } else {
-                    x
+                    Diagnostic {
+                        message: format!(
+                            "{} (with the overrides of {}:{}:{})",
+                            x.message,
+                            entry_at.file.display(),
+                            entry_at.line,
+                            entry_at.col
+                        ),
+                        ..x
+                    }
                 }
             })
             .collect(),
@@ -147,7 +159,12 @@ impl Grid {
         let mut cells = Vec::new();
         let mut tasks = Vec::new();
         let mut diags = Diagnostics::default();
-        let mut h = fnv1a(serde_json::to_string(f).unwrap_or_default().as_bytes(), 0xcbf2_9ce4_8422_2325);
+        // The description is prose: editing it keeps the results.
+        let hashed_config = ConfigFile { description: None, ..f.clone() };
+        let mut h = fnv1a(
+            serde_json::to_string(&hashed_config).unwrap_or_default().as_bytes(),
+            0xcbf2_9ce4_8422_2325,
+        );
         let mut hashed: Vec<PathBuf> = Vec::new();
         for (i, p) in f.policies.iter().enumerate() {
             let variants: Vec<Option<&String>> =
@@ -166,7 +183,10 @@ impl Grid {
                             let Some(t) = cfg.task_for(p, o) else { continue };
                             let path = cfg.resolve(&t);
                             let mut ov = Vec::new();
+                            // The config key of each override, for its errors.
+                            let mut origins = Vec::new();
                             if let Some(m) = &p.model {
+                                origins.push(format!("policies[{i}].model"));
                                 let abs = cfg.resolve(m);
                                 let abs = std::fs::canonicalize(&abs).unwrap_or(abs);
                                 ov.push(Override {
@@ -175,30 +195,43 @@ impl Grid {
                                 });
                             }
                             if let Some(v) = v {
+                                origins.push(format!("policies[{i}].variants"));
                                 ov.push(Override {
                                     key: "policy.params.precision".into(),
                                     value: (*v).clone(),
                                 });
                             }
                             if let Some(r) = r {
+                                origins.push(format!("policies[{i}].rates_hz"));
                                 ov.push(Override { key: "policy.rate_hz".into(), value: r.to_string() });
                             }
                             if let Some(x) = x {
+                                origins.push(format!("policies[{i}].filters"));
                                 ov.push(Override { key: "filter.plugin".into(), value: (*x).clone() });
                             }
-                            ov.extend(p.set.iter().filter_map(|s| Override::parse(s).ok()));
+                            for (j, s) in p.set.iter().enumerate() {
+                                if let Ok(o) = Override::parse(s) {
+                                    origins.push(format!("policies[{i}].set[{j}]"));
+                                    ov.push(o);
+                                }
+                            }
                             let task = match load_task(&path, &ov, registry) {
                                 Ok(t) => t,
                                 Err(d) => {
-                                    diags.extend(relocate(d, cfg, i));
+                                    diags.extend(relocate(d, cfg, i, &origins));
                                     continue;
                                 }
                             };
-                            if !hashed.contains(&path) {
-                                h = fnv1a(&std::fs::read(&path).unwrap_or_default(), h);
-                                let tree = tacdiff_core::tree::load::relative(&path, &task.spec.tree);
-                                h = fnv1a(&std::fs::read(&tree).unwrap_or_default(), h);
-                                hashed.push(path.clone());
+                            // The results depend on the task, its object and every tree file
+                            // (subtrees included), each hashed once, in grid order.
+                            let mut files = vec![path.clone()];
+                            files.extend(task.object_file.iter().cloned());
+                            files.extend(task.tree.nodes.iter().map(|n| n.source.file().to_path_buf()));
+                            for file in files {
+                                if !hashed.contains(&file) {
+                                    h = fnv1a(&std::fs::read(&file).unwrap_or_default(), h);
+                                    hashed.push(file);
+                                }
                             }
                             let policy = task.spec.policy.as_ref();
                             let variant = policy
