@@ -112,10 +112,23 @@ fn the_smoke_grid_writes_the_report_the_results_and_the_plots() {
     }
     assert!(report.contains("Filter ablation") && report.contains("9.15"));
     assert!(report.contains("expert-backend 1000 Hz ds") && report.contains("expert-backend 100 Hz hold"));
-    for png in ["time_boxplot.png", "efficiency.png", "filter_ablation.png", "success_vs_rate.png"] {
+    for png in [
+        "time_boxplot.png",
+        "efficiency.png",
+        "filter_ablation.png",
+        "success_vs_rate.png",
+        "filter_effect.png",
+    ] {
         assert!(is_png(&out.join(png)), "{png} missing or empty");
         assert!(report.contains(&format!("({png})")), "report does not link {png}");
     }
+    // The filter figure's trial: the policy's ticks, raw and filtered wrench.
+    let trial = read(&out.join("filter_trial.csv"));
+    assert!(
+        trial.starts_with("time_s,df_fx,") && trial.lines().count() > 100,
+        "{}",
+        &trial[..trial.len().min(200)]
+    );
     // Every row says why it ended and where.
     for l in csv.lines().skip(1) {
         assert!(l.contains("success in ") || l.contains("time limit "), "no end reason: {l}");

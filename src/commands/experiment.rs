@@ -79,6 +79,12 @@ pub fn run(args: ExperimentArgs) -> Result<ExitCode, String> {
         Ok(s) => s,
         Err(e) => return fail(e),
     };
+    // Shard 0 (or the whole grid) also traces one trial for the filter's figure.
+    if shard.index == 0
+        && let Err(e) = tacdiff_evaluation::filter_trial::record(&grid, &out, &registry_factory)
+    {
+        eprintln!("warning: the filter figure's trial: {e}");
+    }
     for p in &s.removed {
         eprintln!("removed {}: left by an interrupted run (that trial runs again)", p.display());
     }

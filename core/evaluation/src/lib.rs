@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod error;
+pub mod filter_trial;
 pub mod grid;
 pub mod paper;
 pub mod plots;

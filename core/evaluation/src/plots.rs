@@ -154,6 +154,56 @@ fn rate_plot(path: &Path, series: &[(String, Vec<(f64, Stats)>)]) -> Plot {
     Ok(())
 }
 
+fn filter_plot(path: &Path, ticks: &[(f64, [f64; 6], [f64; 6])]) -> Plot {
+    let root = BitMapBackend::new(path, (900, 760)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (title, body) = root.split_vertically(40);
+    title.titled(
+        "The filter on one trial: raw policy output and the filtered 1 kHz feed-forward",
+        ("sans-serif", 18),
+    )?;
+    let t0 = ticks.first().map_or(0.0, |t| t.0);
+    let t1 = ticks.last().map_or(1.0, |t| t.0).max(t0 + 1e-3);
+    for (panel, (axis, name)) in
+        body.split_evenly((3, 1)).iter().zip([(0, "fx [N]"), (1, "fy [N]"), (2, "fz [N]")])
+    {
+        let (lo, hi) = ticks
+            .iter()
+            .flat_map(|(_, r, f)| [r[axis], f[axis]])
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
+        let pad = 0.05 * (hi - lo);
+        let mut chart = ChartBuilder::on(panel)
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))?;
+        chart.configure_mesh().y_desc(name).x_desc("time [s]").draw()?;
+        // The filtered wrench under, the raw output over it, so both show where they agree.
+        let filtered = RGBColor(120, 160, 230);
+        chart
+            .draw_series(LineSeries::new(
+                ticks.iter().map(|(t, _, f)| (*t, f[axis])),
+                filtered.stroke_width(4),
+            ))?
+            .label("filtered F_ff")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], filtered.stroke_width(4)));
+        chart
+            .draw_series(LineSeries::new(ticks.iter().map(|(t, r, _)| (*t, r[axis])), RED.stroke_width(1)))?
+            .label("policy output F_df")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED.stroke_width(1)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
 /// Draws every plot that has data into `dir`; returns the files written.
 pub fn draw_all(dir: &Path, meta: &Meta, rows: &[Row<'_>]) -> Result<Vec<PathBuf>, EvalError> {
     tacdiff_recorder::register_font().map_err(|m| EvalError::Plot { path: dir.to_path_buf(), message: m })?;
@@ -210,6 +260,12 @@ pub fn draw_all(dir: &Path, meta: &Meta, rows: &[Row<'_>]) -> Result<Vec<PathBuf
     if !series.is_empty() {
         let p = dir.join("success_vs_rate.png");
         rate_plot(&p, &series).map_err(plot_err(&p))?;
+        out.push(p);
+    }
+
+    if let Some(ticks) = crate::filter_trial::read(dir) {
+        let p = dir.join("filter_effect.png");
+        filter_plot(&p, &ticks).map_err(plot_err(&p))?;
         out.push(p);
     }
     Ok(out)

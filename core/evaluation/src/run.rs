@@ -69,8 +69,10 @@ pub fn meta_for(cfg: &ExperimentConfig, grid: &Grid) -> Meta {
 }
 
 /// Files this crate writes into an output folder (besides `trials/`).
-pub const OUTPUTS: [&str; 7] = [
+pub const OUTPUTS: [&str; 9] = [
     "experiment.json",
+    crate::filter_trial::FILE,
+    "filter_effect.png",
     "results.csv",
     "report.md",
     "time_boxplot.png",
@@ -283,6 +285,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path, restart: bool) -> Result<Meta, EvalEr
         return Err(EvalError::Argument("merge: name at least one folder".into()));
     };
     open_dir(out, &meta, restart)?;
+    // The traced trial of the filter figure, from the shard that recorded it.
+    if let Some(src) = dirs.iter().map(|d| d.join(crate::filter_trial::FILE)).find(|p| p.is_file()) {
+        let dst = out.join(crate::filter_trial::FILE);
+        if src != dst {
+            let bytes = std::fs::read(&src).map_err(EvalError::io(&src))?;
+            store::write_atomic(&dst, &bytes)?;
+        }
+    }
     let existing = store::load_trials(out, &meta.config_hash)?.records;
     for (u, r) in &records {
         if existing.get(u) != Some(r) {
