@@ -81,8 +81,11 @@ pub fn record(
     }
 }
 
-/// Reads `filter_trial.csv`: (time, raw wrench, filtered wrench) per policy tick.
-pub fn read(dir: &Path) -> Option<Vec<(f64, [f64; 6], [f64; 6])>> {
+/// One policy tick: time [s], the raw policy output F_df and the filtered F_ff [N, Nm].
+pub type Tick = (f64, [f64; 6], [f64; 6]);
+
+/// Reads `filter_trial.csv`, one [`Tick`] per policy tick.
+pub fn read(dir: &Path) -> Option<Vec<Tick>> {
     let text = std::fs::read_to_string(dir.join(FILE)).ok()?;
     let mut out = Vec::new();
     for line in text.lines().skip(1) {

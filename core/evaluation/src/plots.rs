@@ -154,7 +154,7 @@ fn rate_plot(path: &Path, series: &[(String, Vec<(f64, Stats)>)]) -> Plot {
     Ok(())
 }
 
-fn filter_plot(path: &Path, ticks: &[(f64, [f64; 6], [f64; 6])]) -> Plot {
+fn filter_plot(path: &Path, ticks: &[crate::filter_trial::Tick]) -> Plot {
     let root = BitMapBackend::new(path, (900, 760)).into_drawing_area();
     root.fill(&WHITE)?;
     let (title, body) = root.split_vertically(40);
