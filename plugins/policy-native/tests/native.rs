@@ -279,7 +279,7 @@ fn a_clock_model_reads_the_clock_and_refuses_to_run_without_it() {
     let mut pol =
         f.create(&params(&path.display().to_string(), &[("seed", ParamValue::Integer(5))])).expect("create");
     let input: [f32; 36] = obs(3).try_into().expect("36");
-    let e = pol.act(&input).err().expect("no clock");
+    let e = pol.act(&input).expect_err("no clock");
     assert!(e.to_string().contains("clock"), "{e}");
     // Same seed, same observation: the action follows the clock, and equals the reference
     // sampler on [o_curr, clock, o_prev, clock - 6 ms].

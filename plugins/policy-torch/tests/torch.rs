@@ -227,6 +227,6 @@ fn a_clock_set_carries_the_time_since_the_hand_over_and_trains_a_clock_model() {
     assert!(vals[vals.len() - 1] < vals[0], "{vals:?}");
     model.clock = false;
     model.obs_dim = 18;
-    let e = train(&cfg(&model), &data, |_| {}, |_| {}).err().expect("width mismatch");
+    let e = train(&cfg(&model), &data, |_| {}, |_| {}).expect_err("width mismatch");
     assert!(e.to_string().contains("clock"), "{e}");
 }
