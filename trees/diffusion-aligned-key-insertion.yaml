@@ -8,7 +8,7 @@ description: >
   round peg from spinning out of the yaw tolerance, damping floors 40 N s/m and 0.2 Nm s/rad). The
   alignment moves the set-point, which a feed-forward-wrench policy cannot do; the wiggle and push
   that follow are pure feed-forward, which it can. Train on those phases only:
-  `tacdiff train --data out/cuboid-demos-v2 --phases wiggle,push ...`.
+  `tacdiff train --data out/cuboid-demos-v3 --phases wiggle,push ...` (trees/models/README.md).
 root:
   sequence:
     - subtree: approach-contact.yaml

@@ -6,7 +6,8 @@
 use crate::observation::PolicyInput;
 use crate::plugin::{PluginError, contain};
 use crate::policy::{Policy, PolicyOutput};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, sync_channel};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -18,6 +19,24 @@ enum Request {
 enum Reply {
     Act(Result<PolicyOutput, PluginError>, Duration),
     Reset,
+}
+
+/// One request slot and one reply slot, each a mutex and a condition variable. Unlike a
+/// channel, whose waker lists grow the first time a receiver blocks (an allocation that lands
+/// in the 1 kHz loop whenever the policy is slower than the tick), these never allocate after
+/// construction.
+#[derive(Default)]
+struct Slots {
+    request: Mutex<Option<Request>>,
+    request_ready: Condvar,
+    reply: Mutex<Option<Reply>>,
+    reply_ready: Condvar,
+    closed: AtomicBool,
+}
+
+/// A poisoned slot only means a panic elsewhere while holding it: the value is still usable.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Why a guarded call gave no action.
@@ -33,8 +52,7 @@ pub enum CallError {
 
 /// The policy, on a thread of its own, or lost to a stall.
 pub struct PolicyWorker {
-    tx: SyncSender<Request>,
-    rx: Receiver<Reply>,
+    slots: Arc<Slots>,
     handle: Option<JoinHandle<Box<dyn Policy>>>,
     lost: bool,
 }
@@ -42,13 +60,25 @@ pub struct PolicyWorker {
 impl PolicyWorker {
     /// Moves `policy` onto its thread. `None` when no thread can be started.
     pub fn start(mut policy: Box<dyn Policy>) -> Option<Self> {
-        // Capacity 1 each way: the channels allocate here, never per call.
-        let (tx, requests) = sync_channel::<Request>(1);
-        let (replies, rx) = sync_channel::<Reply>(1);
+        let slots = Arc::new(Slots::default());
+        let shared = slots.clone();
         let handle = std::thread::Builder::new()
             .name("tacdiff-policy-virtual".into())
             .spawn(move || {
-                while let Ok(req) = requests.recv() {
+                loop {
+                    let req = {
+                        let mut g = lock(&shared.request);
+                        loop {
+                            if let Some(r) = g.take() {
+                                break Some(r);
+                            }
+                            if shared.closed.load(Ordering::Acquire) {
+                                break None;
+                            }
+                            g = shared.request_ready.wait(g).unwrap_or_else(|p| p.into_inner());
+                        }
+                    };
+                    let Some(req) = req else { break };
                     let reply = match req {
                         Request::Act(input, clock_s) => {
                             let t0 = Instant::now();
@@ -63,14 +93,13 @@ impl PolicyWorker {
                             Reply::Reset
                         }
                     };
-                    if replies.send(reply).is_err() {
-                        break;
-                    }
+                    *lock(&shared.reply) = Some(reply);
+                    shared.reply_ready.notify_one();
                 }
                 policy
             })
             .ok()?;
-        Some(Self { tx, rx, handle: Some(handle), lost: false })
+        Some(Self { slots, handle: Some(handle), lost: false })
     }
 
     /// Whether an earlier stall lost the policy.
@@ -82,19 +111,27 @@ impl PolicyWorker {
         if self.lost {
             return Err(CallError::Lost);
         }
-        if self.tx.send(req).is_err() {
+        if self.handle.as_ref().is_none_or(|h| h.is_finished()) {
             self.lost = true;
             return Err(CallError::Lost);
         }
-        match self.rx.recv_timeout(deadline) {
-            Ok(r) => Ok(r),
-            Err(RecvTimeoutError::Timeout) => {
+        *lock(&self.slots.request) = Some(req);
+        self.slots.request_ready.notify_one();
+        let g = lock(&self.slots.reply);
+        let (mut g, timeout) = self
+            .slots
+            .reply_ready
+            .wait_timeout_while(g, deadline, |r| r.is_none())
+            .unwrap_or_else(|p| p.into_inner());
+        match g.take() {
+            Some(r) => Ok(r),
+            None if timeout.timed_out() => {
                 // The thread is still inside the call: leave it there, it owns the policy.
                 self.lost = true;
                 self.handle = None;
                 Err(CallError::Stalled(deadline))
             }
-            Err(RecvTimeoutError::Disconnected) => {
+            None => {
                 self.lost = true;
                 Err(CallError::Lost)
             }
@@ -124,13 +161,26 @@ impl PolicyWorker {
     }
 
     /// Stops the thread and gives the policy back (none if it was lost).
-    pub fn into_policy(self) -> Option<Box<dyn Policy>> {
-        let Self { tx, rx, handle, lost } = self;
-        drop(tx);
-        drop(rx);
-        if lost {
+    pub fn into_policy(mut self) -> Option<Box<dyn Policy>> {
+        self.close();
+        if self.lost {
             return None;
         }
-        handle.and_then(|h| h.join().ok())
+        self.handle.take().and_then(|h| h.join().ok())
+    }
+
+    /// Asks the thread to end once it is back from its current call (if any).
+    fn close(&self) {
+        self.slots.closed.store(true, Ordering::Release);
+        // Under the request lock, so the thread cannot miss the wake-up between its check and
+        // its wait.
+        let _g = lock(&self.slots.request);
+        self.slots.request_ready.notify_one();
+    }
+}
+
+impl Drop for PolicyWorker {
+    fn drop(&mut self) {
+        self.close();
     }
 }
