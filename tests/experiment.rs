@@ -134,9 +134,12 @@ fn the_smoke_grid_writes_the_report_the_results_and_the_plots() {
         "{}",
         &trial[..trial.len().min(200)]
     );
-    // Every row says why it ended and where.
+    // Every row says why it ended and where (the shipped DF1 ends on a safety stop).
     for l in csv.lines().skip(1) {
-        assert!(l.contains("success in ") || l.contains("time limit "), "no end reason: {l}");
+        let named = l.contains("success in ")
+            || l.contains("time limit ")
+            || (l.contains("safety stop: ") && l.contains(" in policy_insert at "));
+        assert!(named, "no end reason: {l}");
     }
 }
 
