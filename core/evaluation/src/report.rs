@@ -111,7 +111,7 @@ pub fn report_text(
         s,
         "Evaluation seeds start at {}: demonstrations and optimisation use seeds below. The trials of a pose \
          differ in the policy's sampling noise (trial 0 seeds the policy with the pose's seed, later trials with a \
-         mix of both). Deterministic policies (no policy, or the `expert` and `replay` backends) run each pose once \
+         mix of both). Deterministic policies (no policy, or the `expert`, `replay` and `constant` backends) run each pose once \
          and count it for each of its trials.\n",
         crate::config::MIN_EVALUATION_SEED
     );
