@@ -331,6 +331,25 @@ pub struct TrainArgs {
     /// runs by time (the shipped corner-first expert) can be imitated. Runs on the native backend.
     #[arg(long)]
     pub clock: bool,
+    /// With --clock: the clock input stops at this many seconds (in training and in use), so
+    /// that past the demonstrations' timed part the model acts on what it observes alone and a
+    /// long trial does not feed it clocks it never saw (the shipped expert's timed phases end
+    /// after 3.9 s).
+    #[arg(long, value_name = "SECONDS", requires = "clock")]
+    pub clock_max: Option<f64>,
+    /// Give the model the TCP pose in the nominal hole frame (not in the paper): 6 more values
+    /// per observation, position [m] and rotation vector [rad], from the dataset's
+    /// `observation.pose` (schema version 3). The spring of the policy's impedance depends on
+    /// the pose, so an action expressed under it (`--action equivalent`) is a function of the
+    /// pose. Runs on the native backend.
+    #[arg(long)]
+    pub pose: bool,
+    /// Drop the internal wrench f_in, tau_in from each observation (6 values fewer). In
+    /// simulation it is the previous tick's whole command, from which a model can copy its own
+    /// last output (a loop of gain about 1 that runs away in closed loop). Runs on the native
+    /// backend.
+    #[arg(long)]
+    pub no_internal_wrench: bool,
     /// Last beta of the schedule (released code 0.02; the paper's table 0.01).
     #[arg(long)]
     pub beta2: Option<f64>,

@@ -10,7 +10,7 @@ use tacdiff_core::executor::EndReason;
 use tacdiff_core::observation::PolicyInput;
 use tacdiff_core::params::{ParamSpec, Params};
 use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
-use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
+use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::task::load_task;
 
@@ -76,6 +76,39 @@ impl PolicyFactory for PushFactory {
     }
     fn create(&self, p: &Params) -> Result<Box<dyn Policy>, PluginError> {
         Ok(Box::new(Push { force: p.scalar("force_n") as f32, calls: self.0.clone() }))
+    }
+}
+
+/// A policy that records the context of every call: (clock, pose z, previous pose z).
+struct Probe(Arc<std::sync::Mutex<Vec<(f64, f32, f32)>>>);
+
+impl Policy for Probe {
+    fn reset(&mut self, _seed: u64) {}
+    fn act(&mut self, _input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
+        Err(PluginError::Failed("the executor calls act_at".into()))
+    }
+    fn act_at(&mut self, _input: &PolicyInput, c: &PolicyContext) -> Result<PolicyOutput, PluginError> {
+        if let Ok(mut v) = self.0.lock() {
+            v.push((c.clock_s, c.pose[2], c.pose_prev[2]));
+        }
+        Ok([0.0, 0.0, 8.0, 0.0, 0.0, 0.0])
+    }
+}
+
+struct ProbeFactory(Arc<std::sync::Mutex<Vec<(f64, f32, f32)>>>);
+
+impl PolicyFactory for ProbeFactory {
+    fn name(&self) -> &str {
+        "probe"
+    }
+    fn description(&self) -> &str {
+        "test policy recording its context"
+    }
+    fn params(&self) -> &[ParamSpec] {
+        &[]
+    }
+    fn create(&self, _p: &Params) -> Result<Box<dyn Policy>, PluginError> {
+        Ok(Box::new(Probe(self.0.clone())))
     }
 }
 
@@ -152,6 +185,29 @@ fn a_policy_at_100_hz_is_called_100_times_a_second_of_virtual_time() {
     let max_jump =
         rows.windows(2).map(|w| (w[1].feed_forward[2] - w[0].feed_forward[2]).abs()).fold(0.0, f64::max);
     assert!(max_jump < 0.35 * 8.0, "F_ff jumped by {max_jump} N");
+}
+
+#[test]
+fn a_policy_is_given_its_clock_and_the_pose_now_and_six_ticks_back() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut reg = registry(&calls);
+    reg.add_policy(Arc::new(ProbeFactory(seen.clone())), PluginSource::BuiltIn);
+    let body = diffusion_task("").replace("backend: push\n  rate_hz: 100", "backend: probe\n  rate_hz: 1000");
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let mut exec = task.build_executor(&reg, true).expect("builds");
+    exec.run_trial(3).expect("runs");
+    let trace = exec.trace();
+    let depths: Vec<f64> =
+        trace.rows.iter().filter(|r| trace.label(r) == "policy_insert").map(|r| r.depth_m).collect();
+    let seen = seen.lock().expect("lock").clone();
+    assert!(seen.len() > 1000, "{} calls", seen.len());
+    // At the control rate the call of tick k is in the trace's row k; the pose's z is the depth.
+    for (k, (clock, z, z_prev)) in seen.iter().enumerate().take(depths.len()).skip(6) {
+        assert!((clock - k as f64 * 1e-3).abs() < 1e-9, "call {k}: clock {clock}");
+        assert_eq!(*z, depths[k] as f32, "call {k}");
+        assert_eq!(*z_prev, depths[k - 6] as f32, "call {k}: previous pose");
+    }
 }
 
 #[test]

@@ -149,7 +149,7 @@ fn the_equivalent_action_replays_the_expert_and_the_feed_forward_does_not() {
     let info: Value =
         serde_json::from_str(&std::fs::read_to_string(demos.join("meta/info.json")).expect("info"))
             .expect("info json");
-    assert_eq!(info["tacdiff_schema_version"], 2);
+    assert_eq!(info["tacdiff_schema_version"], 3);
     assert_eq!(info["features"]["action.equivalent"]["shape"][0], 6);
     assert_eq!(info["tacdiff_equivalent"]["primitive"], "policy_insert");
     let k: Vec<f64> = serde_json::from_value(info["tacdiff_equivalent"]["stiffness"].clone()).expect("K");

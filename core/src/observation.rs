@@ -46,42 +46,55 @@ impl Observation {
     }
 }
 
-/// A fixed ring of the last `PREVIOUS_OFFSET + 1` observations. Before the ring has filled, the
-/// oldest available observation stands in for o_prev (the released data buffer does the same by
-/// starting full of the first sample).
+/// Values of a pose in the nominal hole frame: position xyz [m], then rotation vector xyz [rad].
+pub const POSE_LEN: usize = 6;
+
+/// The TCP pose in the task's nominal hole frame (what the robot believes), position [m] then
+/// rotation vector [rad]: not in the paper's observation; a model may take it as an extra input.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct HolePose(pub [f64; POSE_LEN]);
+
+/// A fixed ring of the last `PREVIOUS_OFFSET + 1` samples. Before the ring has filled, the
+/// oldest available sample stands in for the previous one (the released data buffer does the
+/// same by starting full of the first sample).
 #[derive(Clone, Debug, Default)]
-pub struct ObservationHistory {
-    ring: [Observation; PREVIOUS_OFFSET + 1],
+pub struct History<T: Copy + Default> {
+    ring: [T; PREVIOUS_OFFSET + 1],
     len: usize,
     head: usize,
 }
 
-impl ObservationHistory {
+/// The observations that supply o_curr and o_prev.
+pub type ObservationHistory = History<Observation>;
+
+impl<T: Copy + Default> History<T> {
     /// Forgets everything (start of a trial).
     pub fn clear(&mut self) {
         self.len = 0;
         self.head = 0;
     }
 
-    /// Adds the newest observation.
-    pub fn push(&mut self, o: Observation) {
+    /// Adds the newest sample.
+    pub fn push(&mut self, o: T) {
         self.head = (self.head + 1) % self.ring.len();
         self.ring[self.head] = o;
         self.len = (self.len + 1).min(self.ring.len());
     }
 
-    /// The newest observation.
-    pub fn current(&self) -> Observation {
+    /// The newest sample.
+    pub fn current(&self) -> T {
         self.ring[self.head]
     }
 
-    /// The observation `PREVIOUS_OFFSET` ticks before the newest.
-    pub fn previous(&self) -> Observation {
+    /// The sample `PREVIOUS_OFFSET` ticks before the newest.
+    pub fn previous(&self) -> T {
         let back = (self.len.max(1) - 1).min(PREVIOUS_OFFSET);
         let n = self.ring.len();
         self.ring[(self.head + n - back) % n]
     }
+}
 
+impl History<Observation> {
     /// The policy input (o_curr, o_prev) as f32.
     pub fn policy_input(&self) -> PolicyInput {
         let mut x = [0.0f32; 2 * OBSERVATION_LEN];

@@ -1,12 +1,26 @@
 //! The policy plugin kind: maps the current and previous observation to a feed-forward wrench
 //! F_df (the diffusion model, or the expert exposed the same way).
 
-use crate::observation::PolicyInput;
+use crate::observation::{POSE_LEN, PolicyInput};
 use crate::params::{ParamSpec, Params};
 use crate::plugin::PluginError;
 
 /// A policy's output: the feed-forward wrench F_df [N, Nm], as f32 (what models produce).
 pub type PolicyOutput = [f32; 6];
+
+/// What the executor knows beside the paper's 36 inputs, for models that take more (opt-in
+/// model configurations; the paper's models ignore it).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PolicyContext {
+    /// The policy's clock: seconds since its first call in the trial (the hand-over to the
+    /// policy primitive) [s]. The previous observation is `PREVIOUS_OFFSET` ticks older.
+    pub clock_s: f64,
+    /// The TCP pose in the nominal hole frame at the current observation (position [m],
+    /// rotation vector [rad]).
+    pub pose: [f32; POSE_LEN],
+    /// The same, at the previous observation (`PREVIOUS_OFFSET` ticks back).
+    pub pose_prev: [f32; POSE_LEN],
+}
 
 /// A policy backend.
 pub trait Policy: Send {
@@ -15,12 +29,12 @@ pub trait Policy: Send {
     /// Computes one action from 36 inputs (current observation, then the one 6 ticks back).
     /// May take longer than a tick; the executor runs it on its own thread or in virtual time.
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError>;
-    /// One action from the 36 inputs and the policy's clock: the seconds since its first call
-    /// in the trial (the hand-over to the policy primitive). The executor calls this one. A
-    /// policy that takes no clock (the paper's models, the default) ignores it; a model trained
-    /// with `tacdiff train --clock` needs it.
-    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
-        let _ = clock_s;
+    /// One action from the 36 inputs and what the executor knows beside them (the policy's
+    /// clock, the TCP pose in the nominal hole frame). The executor calls this one. A policy
+    /// that takes only the paper's inputs (its models, the default) ignores the context; a
+    /// model trained with `tacdiff train --clock` or `--pose` needs it.
+    fn act_at(&mut self, input: &PolicyInput, context: &PolicyContext) -> Result<PolicyOutput, PluginError> {
+        let _ = context;
         self.act(input)
     }
 }

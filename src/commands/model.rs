@@ -193,8 +193,24 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
         .split(',')
         .map(|v| v.trim().parse::<f32>().map_err(|_| format!("--obs: `{v}` is not a number")))
         .collect::<Result<_, _>>()?;
-    if x.len() != 36 {
-        return Err(format!("--obs needs 36 values (current then previous observation), got {}", x.len()));
+    // A model with extra inputs (clock, pose, no internal wrench) takes its own network input.
+    let width = if model.extension().and_then(|e| e.to_str()) == Some("onnx") {
+        36
+    } else {
+        let c = load_model(model)?.config;
+        if c.has_extra_inputs() { c.input_width() } else { 36 }
+    };
+    if x.len() != width {
+        return Err(if width == 36 {
+            format!("--obs needs 36 values (current then previous observation), got {}", x.len())
+        } else {
+            format!(
+                "--obs needs {width} values for this model (its network input: the current then the previous \
+                 observation, each {} values in its layout; see model.json), got {}",
+                width / 2,
+                x.len()
+            )
+        });
     }
     if samples == 0 {
         return Err("--samples must be at least 1".into());

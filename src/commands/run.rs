@@ -38,22 +38,26 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
     ] {
         write!(f, ",{n}")?;
     }
-    writeln!(f, ",depth_m,x_m,y_m,z_m,primitive,phase")?;
+    // The pose in the nominal hole frame (what a policy trained with --pose takes) after the
+    // base-frame position.
+    writeln!(
+        f,
+        ",depth_m,x_m,y_m,z_m,hole_x_m,hole_y_m,hole_z_m,hole_rx_rad,hole_ry_rad,hole_rz_rad,primitive,phase"
+    )?;
     for r in &trace.rows {
         write!(f, "{:.4}", r.time_s)?;
         for v in r.observation.iter().chain(&r.feed_forward).chain(&r.policy_output).chain(&r.wrench) {
             write!(f, ",{v:.6e}")?;
         }
-        writeln!(
+        write!(
             f,
-            ",{:.6e},{:.6e},{:.6e},{:.6e},{},{}",
-            r.depth_m,
-            r.position_m[0],
-            r.position_m[1],
-            r.position_m[2],
-            trace.label(r),
-            trace.phase_label(r)
+            ",{:.6e},{:.6e},{:.6e},{:.6e}",
+            r.depth_m, r.position_m[0], r.position_m[1], r.position_m[2]
         )?;
+        for v in &r.hole_pose {
+            write!(f, ",{v:.6e}")?;
+        }
+        writeln!(f, ",{},{}", trace.label(r), trace.phase_label(r))?;
     }
     Ok(path)
 }

@@ -17,7 +17,7 @@ use crate::cli::{ActionColumn, TrainArgs};
 const LAG: usize = 6;
 
 /// Reads the episodes into training samples.
-fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
+fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, usize), String> {
     let summary = read_summary(&args.data).map_err(|e| e.to_string())?;
     if summary.episodes.is_empty() {
         return Err(format!("{}: the dataset has no episodes", args.data.display()));
@@ -51,7 +51,15 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
             summary.fps
         ));
     }
-    let mut set = TrainingSet::new(args.clock);
+    if args.pose && summary.schema_version < 3 {
+        return Err(format!(
+            "{}: --pose needs the dataset's `observation.pose` column (schema version 3), this one is version {}; \
+             collect it again with this tacdiff",
+            args.data.display(),
+            summary.schema_version
+        ));
+    }
+    let mut set = TrainingSet::new(layout);
     let mut frames = 0usize;
     for e in &eps {
         let f = read_episode(&args.data, *e).map_err(|e| e.to_string())?;
@@ -78,7 +86,8 @@ fn load(args: &TrainArgs) -> Result<(TrainingSet, usize, usize), String> {
                 f.state.len()
             ));
         }
-        set.push_episode(&f.state, actions, &keep, LAG, summary.fps as f64);
+        set.push_episode(&f.state, &f.pose, actions, &keep, LAG, summary.fps as f64)
+            .map_err(|m| format!("{}: episode {e}: {m}", args.data.display()))?;
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
     }
@@ -107,14 +116,22 @@ fn bar(len: u64, template: &str) -> ProgressBar {
 pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     let mut model = ModelConfig::with_hidden(args.neurons);
     model.normalise = args.normalise;
-    if args.clock {
-        model.clock = true;
-        model.obs_dim = tacdiff_diffusion_model::PAPER_OBS_DIM + 1;
+    model.clock = args.clock;
+    model.clock_max_s = args.clock_max;
+    model.pose = args.pose;
+    model.internal_wrench = !args.no_internal_wrench;
+    if model.has_extra_inputs() {
+        model.obs_dim = model.layout_obs_dim();
     }
     if let Some(b2) = args.beta2 {
         model.beta2 = b2;
     }
-    model.validate().map_err(|e| format!("--neurons {}: {e}", args.neurons))?;
+    model.validate().map_err(|e| {
+        format!(
+            "the model configuration (--neurons {}, --clock, --clock-max, --pose, --no-internal-wrench): {e}",
+            args.neurons
+        )
+    })?;
     let cfg = TrainConfig {
         model,
         epochs: args.epochs,
@@ -127,7 +144,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     };
     super::outputs::check_dir(&args.out, "--out")?;
     let t0 = Instant::now();
-    let (mut set, episodes, frames) = load(args)?;
+    let (mut set, episodes, frames) = load(args, &cfg.model)?;
     let all = set.len();
     if let Some(max) = args.max_samples
         && max > 0
@@ -212,7 +229,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
         "batch": args.batch, "lr": args.lr, "seed": args.seed, "budget_s": args.budget,
-        "normalise": args.normalise, "clock": args.clock, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
+        "normalise": args.normalise, "clock": args.clock, "clock_max_s": args.clock_max, "pose": args.pose, "internal_wrench": !args.no_internal_wrench, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
         "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
         "wall_s": t0.elapsed().as_secs_f64(),
     });

@@ -211,6 +211,7 @@ pub fn identity_for(task: &LoadedTask, task_label: Option<&str>) -> DatasetIdent
         base_seed: task.spec.seed,
         fingerprint: format!("{h:016x}"),
         equivalent: None,
+        schema_version: crate::schema::SCHEMA_VERSION,
     }
 }
 

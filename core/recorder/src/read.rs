@@ -10,7 +10,7 @@ use arrow_array::types::{Float32Type, Float64Type, Int64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::DataType;
 use std::path::{Path, PathBuf};
-use tacdiff_core::observation::OBSERVATION_LEN;
+use tacdiff_core::observation::{OBSERVATION_LEN, POSE_LEN};
 
 /// One episode as the episodes file lists it.
 #[derive(Clone, Debug, PartialEq)]
@@ -90,6 +90,9 @@ pub struct EpisodeFrames {
     pub action: Vec<[f32; ACTION_LEN]>,
     /// `action.equivalent` (a_eq); empty where the dataset has no such column.
     pub equivalent: Vec<[f32; ACTION_LEN]>,
+    /// `observation.pose` (TCP in the nominal hole frame); empty in datasets before schema
+    /// version 3.
+    pub pose: Vec<[f32; POSE_LEN]>,
     /// `primitive`.
     pub primitive: Vec<String>,
     /// `phase` (the primitive's label where a dataset has no such column).
@@ -320,6 +323,10 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
             Some(_) => Some(list(col::ACTION_EQUIVALENT, ACTION_LEN)?),
             None => None,
         };
+        let pose = match b.column_by_name(col::POSE) {
+            Some(_) => Some(list(col::POSE, POSE_LEN)?),
+            None => None,
+        };
         let prim = strings(std::slice::from_ref(b), col::PRIMITIVE)
             .unwrap_or_else(|| vec![String::new(); b.num_rows()]);
         // Datasets written before the phase column: the primitive is the phase.
@@ -340,6 +347,11 @@ fn frames_from(batches: &[RecordBatch], path: &Path, episode: u64) -> Result<Epi
                 let mut a = [0.0f32; ACTION_LEN];
                 a.copy_from_slice(&e[i * ACTION_LEN..(i + 1) * ACTION_LEN]);
                 f.equivalent.push(a);
+            }
+            if let Some(p) = &pose {
+                let mut a = [0.0f32; POSE_LEN];
+                a.copy_from_slice(&p[i * POSE_LEN..(i + 1) * POSE_LEN]);
+                f.pose.push(a);
             }
             f.primitive.push(prim[i].clone());
             f.phase.push(phase[i].clone());

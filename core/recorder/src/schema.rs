@@ -3,7 +3,7 @@
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use serde_json::{Value, json};
 use std::sync::Arc;
-use tacdiff_core::observation::OBSERVATION_LEN;
+use tacdiff_core::observation::{OBSERVATION_LEN, POSE_LEN};
 
 /// LeRobot's layout version this crate writes.
 pub const CODEBASE_VERSION: &str = "v3.0";
@@ -24,9 +24,12 @@ pub const SCHEMA_VERSION_KEY: &str = "tacdiff_schema_version";
 /// The schema version written. Versions:
 /// - 1: `observation.state`, `action` (F_ff), the bookkeeping columns, `primitive`, `phase`.
 /// - 2: `tacdiff_schema_version` itself, and the optional column `action.equivalent` (a_eq)
-///   described by the `tacdiff_equivalent` entry of `meta/info.json`. A later column is added
-///   the same way: a new version, written here and checked on read.
-pub const SCHEMA_VERSION: u64 = 2;
+///   described by the `tacdiff_equivalent` entry of `meta/info.json`.
+/// - 3: `observation.pose`, the TCP pose in the nominal hole frame (not in the paper's
+///   observation; what a model trained with `--pose` takes, and what a viewer draws).
+///
+/// A later column is added the same way: a new version, written here and checked on read.
+pub const SCHEMA_VERSION: u64 = 3;
 /// Key of `meta/info.json` describing the `action.equivalent` column (policy tree, primitive,
 /// its stiffness and damping); absent when the dataset has no such column.
 pub const EQUIVALENT_KEY: &str = "tacdiff_equivalent";
@@ -53,6 +56,10 @@ pub const OBSERVATION_NAMES: [&str; OBSERVATION_LEN] = [
     "omega_z",
 ];
 
+/// Names of the 6 pose values: the TCP position [m] and rotation vector [rad] in the nominal
+/// hole frame.
+pub const POSE_NAMES: [&str; POSE_LEN] = ["x", "y", "z", "rx", "ry", "rz"];
+
 /// Names of the 6 action values (the feed-forward wrench, TCP frame).
 pub const ACTION_NAMES: [&str; ACTION_LEN] = ["f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z"];
 
@@ -60,6 +67,9 @@ pub const ACTION_NAMES: [&str; ACTION_LEN] = ["f_x", "f_y", "f_z", "tau_x", "tau
 pub mod col {
     /// Observation, fixed-size list of 18 float32.
     pub const STATE: &str = "observation.state";
+    /// The TCP pose in the task's nominal hole frame (schema version 3), fixed-size list of 6
+    /// float32: position [m], rotation vector [rad].
+    pub const POSE: &str = "observation.pose";
     /// Action, fixed-size list of 6 float32: the feed-forward wrench F_ff the expert commanded
     /// (TCP frame).
     pub const ACTION: &str = "action";
@@ -98,6 +108,7 @@ fn fixed_list(n: usize) -> DataType {
 pub fn data_schema(equivalent: bool) -> SchemaRef {
     let mut fields = vec![
         Field::new(col::STATE, fixed_list(OBSERVATION_LEN), true),
+        Field::new(col::POSE, fixed_list(POSE_LEN), true),
         Field::new(col::ACTION, fixed_list(ACTION_LEN), true),
     ];
     if equivalent {
@@ -132,6 +143,7 @@ pub fn features_json(equivalent: bool) -> Value {
 fn features_base(scalar: impl Fn(&str) -> Value) -> Value {
     json!({
         col::STATE: {"dtype": "float32", "shape": [OBSERVATION_LEN], "names": OBSERVATION_NAMES},
+        col::POSE: {"dtype": "float32", "shape": [POSE_LEN], "names": POSE_NAMES},
         col::ACTION: {"dtype": "float32", "shape": [ACTION_LEN], "names": ACTION_NAMES},
         col::TIMESTAMP: scalar("float32"),
         col::FRAME_INDEX: scalar("int64"),
@@ -146,8 +158,9 @@ fn features_base(scalar: impl Fn(&str) -> Value) -> Value {
 
 /// Numeric features that `meta/stats.json` describes, with their widths (and
 /// `action.equivalent`, 6 wide, where the dataset has it).
-pub const STATS_FEATURES: [(&str, usize); 7] = [
+pub const STATS_FEATURES: [(&str, usize); 8] = [
     (col::STATE, OBSERVATION_LEN),
+    (col::POSE, POSE_LEN),
     (col::ACTION, ACTION_LEN),
     (col::TIMESTAMP, 1),
     (col::FRAME_INDEX, 1),

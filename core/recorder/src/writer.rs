@@ -32,6 +32,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tacdiff_core::executor::Trace;
 use tacdiff_core::observation::OBSERVATION_LEN;
+use tacdiff_core::observation::POSE_LEN;
 
 /// Footer key: the dataset's identity ([`DatasetIdentity`] as JSON), in every file written.
 pub const KV_DATASET: &str = "tacdiff.dataset";
@@ -77,6 +78,14 @@ pub struct DatasetIdentity {
     /// footers of datasets written before it, which read as `None`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub equivalent: Option<EquivalentSpec>,
+    /// The schema version of the data files ([`schema::SCHEMA_VERSION`]): a dataset of an older
+    /// version (whose footers lack this field, read as 2) is not continued with newer columns.
+    #[serde(default = "schema_version_before_it_was_stored")]
+    pub schema_version: u64,
+}
+
+fn schema_version_before_it_was_stored() -> u64 {
+    2
 }
 
 impl DatasetIdentity {
@@ -100,6 +109,9 @@ impl DatasetIdentity {
                 "settings {}, now {} (the task with its --set overrides, or the tree file, changed)",
                 self.fingerprint, now.fingerprint
             ));
+        }
+        if self.schema_version != now.schema_version {
+            d.push(format!("schema version {}, now {}", self.schema_version, now.schema_version));
         }
         if self.equivalent != now.equivalent {
             let words = |e: &Option<EquivalentSpec>| {
@@ -380,6 +392,8 @@ pub(crate) fn episode_batch(
         stats.insert(col::ACTION_EQUIVALENT.to_string(), FeatureStats::new(ACTION_LEN));
     }
     let mut state = Vec::with_capacity(n * OBSERVATION_LEN);
+    let mut pose = Vec::with_capacity(n * POSE_LEN);
+    let mut pose64 = [0.0f64; POSE_LEN];
     let mut action = Vec::with_capacity(n * ACTION_LEN);
     let mut equivalent = Vec::with_capacity(if with_eq { n * ACTION_LEN } else { 0 });
     let mut eq64 = [0.0f64; ACTION_LEN];
@@ -393,6 +407,11 @@ pub(crate) fn episode_batch(
             let v = *v as f32;
             state.push(v);
             obs64[j] = f64::from(v);
+        }
+        for (j, v) in r.hole_pose.iter().enumerate() {
+            let v = *v as f32;
+            pose.push(v);
+            pose64[j] = f64::from(v);
         }
         for (j, v) in r.feed_forward.iter().enumerate() {
             let v = *v as f32;
@@ -426,6 +445,7 @@ pub(crate) fn episode_batch(
             }
         };
         put(col::STATE, &obs64);
+        put(col::POSE, &pose64);
         put(col::ACTION, &act64);
         if with_eq {
             put(col::ACTION_EQUIVALENT, &eq64);
@@ -437,10 +457,11 @@ pub(crate) fn episode_batch(
         put(col::TASK_INDEX, &[0.0]);
     }
     let ep = episode_index as i64;
-    let mut columns: Vec<ArrayRef> = match (list_f32(state, OBSERVATION_LEN), list_f32(action, ACTION_LEN)) {
-        (Ok(s), Ok(a)) => vec![Arc::new(s), Arc::new(a)],
-        (Err(e), _) | (_, Err(e)) => return Err(arrow(path)(e)),
-    };
+    let mut columns: Vec<ArrayRef> = vec![
+        Arc::new(list_f32(state, OBSERVATION_LEN).map_err(arrow(path))?),
+        Arc::new(list_f32(pose, POSE_LEN).map_err(arrow(path))?),
+        Arc::new(list_f32(action, ACTION_LEN).map_err(arrow(path))?),
+    ];
     if with_eq {
         columns.push(Arc::new(list_f32(equivalent, ACTION_LEN).map_err(arrow(path))?));
     }

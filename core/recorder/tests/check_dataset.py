@@ -25,10 +25,11 @@ check(info["fps"] == 1000 and isinstance(info["fps"], int), "fps is int 1000")
 data = pq.ParquetFile(root / "data/chunk-000/file-000.parquet")
 schema = data.schema_arrow
 names = schema.names
-want = ["observation.state", "action", "timestamp", "frame_index", "episode_index", "index",
+want = ["observation.state", "observation.pose", "action", "timestamp", "frame_index", "episode_index", "index",
         "task_index", "episode.success", "primitive", "phase"]
 check(names == want, f"columns {names}")
 check(schema.field("observation.state").type == pa.list_(pa.float32(), 18), f"state type {schema.field('observation.state').type}")
+check(schema.field("observation.pose").type == pa.list_(pa.float32(), 6), f"pose type {schema.field('observation.pose').type}")
 check(schema.field("action").type == pa.list_(pa.float32(), 6), f"action type {schema.field('action').type}")
 check(schema.field("timestamp").type == pa.float32(), "timestamp float32")
 for c in ["frame_index", "episode_index", "index", "task_index"]:
@@ -56,6 +57,7 @@ for row in expected["rows"]:
     check(float(r["timestamp"]) == row["timestamp"], f"timestamp {r['timestamp']} vs {row['timestamp']}")
     check([float(v) for v in r["observation.state"]] == row["state"], f"state of {row['episode']}/{row['frame']}")
     check([float(v) for v in r["action"]] == row["action"], f"action of {row['episode']}/{row['frame']}")
+    check([float(v) for v in r["observation.pose"]] == row["pose"], f"pose of {row['episode']}/{row['frame']}")
     check(r["primitive"] == row["primitive"], f"primitive {r['primitive']} vs {row['primitive']}")
     check(r["phase"] == row["phase"], f"phase {r['phase']} vs {row['phase']}")
     check(bool(r["episode.success"]) == row["success"], "success")
@@ -76,6 +78,7 @@ check((eps["dataset_to_index"] - eps["dataset_from_index"]).tolist() == lengths,
 
 stats = json.loads((root / "meta/stats.json").read_text())
 check(len(stats["observation.state"]["mean"]) == 18, "stats width")
+check(len(stats["observation.pose"]["mean"]) == 6, "pose stats width")
 check(stats["index"]["count"] == [len(df)], "stats count")
 check(abs(stats["action"]["mean"][2] - float(pd.Series([a[2] for a in df["action"]]).mean())) < 1e-4, "action mean")
 

@@ -279,6 +279,7 @@ fn pyarrow_and_pandas_read_the_dataset() {
                 "timestamp": ep.time_s[i],
                 "state": ep.state[i].to_vec(),
                 "action": ep.action[i].to_vec(),
+                "pose": ep.pose[i].to_vec(),
                 "primitive": ep.primitive[i],
                 "phase": ep.phase[i],
                 "success": ep.success,
@@ -354,7 +355,7 @@ fn the_equivalent_action_column_is_written_described_and_read_back() {
     let (dir, task, reference) = equivalent_dataset("equivalent", 2);
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("meta/info.json")).unwrap()).unwrap();
-    assert_eq!(info["tacdiff_schema_version"], 2);
+    assert_eq!(info["tacdiff_schema_version"], 3);
     assert_eq!(info["features"]["action.equivalent"]["shape"], serde_json::json!([6]));
     let eq = &info["tacdiff_equivalent"];
     assert_eq!(eq["primitive"], "policy_insert");
@@ -367,7 +368,7 @@ fn the_equivalent_action_column_is_written_described_and_read_back() {
     assert_eq!(stats["action.equivalent"]["mean"].as_array().unwrap().len(), 6);
 
     let s = read_summary(&dir).unwrap();
-    assert_eq!(s.schema_version, 2);
+    assert_eq!(s.schema_version, 3);
     assert_eq!(s.equivalent.as_ref().map(|e| e.stiffness[3]), Some(800.0));
     let ep = read_episode(&dir, 1).unwrap();
     assert_eq!(ep.equivalent.len(), ep.action.len());
@@ -388,6 +389,14 @@ fn the_equivalent_action_column_is_written_described_and_read_back() {
     for (i, r) in exec.trace().rows.iter().enumerate().step_by(97) {
         let a = r.equivalent_action.unwrap().map(|x| x as f32);
         assert_eq!(ep.equivalent[i], a, "row {i}");
+        // The pose column is the TCP in the nominal hole frame: its z is the depth.
+        assert_eq!(ep.pose[i], r.hole_pose.map(|x| x as f32), "row {i}");
+        assert!(
+            (r.hole_pose[2] - r.depth_m).abs() < 1e-12,
+            "row {i}: pose z {} vs depth {}",
+            r.hole_pose[2],
+            r.depth_m
+        );
     }
 
     // Resuming with another reference (or none) is refused.
@@ -403,7 +412,11 @@ fn a_dataset_without_a_schema_version_reads_as_version_1_and_a_newer_one_is_refu
     let info_path = dir.join("meta/info.json");
     let mut info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&info_path).unwrap()).unwrap();
-    assert_eq!(info["tacdiff_schema_version"], 2);
+    assert_eq!(info["tacdiff_schema_version"], 3);
+    assert_eq!(
+        info["features"]["observation.pose"]["names"],
+        serde_json::json!(["x", "y", "z", "rx", "ry", "rz"])
+    );
     assert!(info.get("tacdiff_equivalent").is_none());
     assert!(info["features"].get("action.equivalent").is_none());
     info.as_object_mut().unwrap().remove("tacdiff_schema_version");
@@ -412,10 +425,10 @@ fn a_dataset_without_a_schema_version_reads_as_version_1_and_a_newer_one_is_refu
     assert_eq!(s.schema_version, 1);
     assert!(s.equivalent.is_none());
     assert!(read_episode(&dir, 0).unwrap().equivalent.is_empty());
-    info["tacdiff_schema_version"] = serde_json::json!(3);
+    info["tacdiff_schema_version"] = serde_json::json!(4);
     std::fs::write(&info_path, info.to_string()).unwrap();
     let err = read_summary(&dir).unwrap_err().to_string();
-    assert!(err.contains("tacdiff_schema_version 3") && err.contains("newer"), "{err}");
+    assert!(err.contains("tacdiff_schema_version 4") && err.contains("newer"), "{err}");
     info["tacdiff_schema_version"] = serde_json::json!("two");
     std::fs::write(&info_path, info.to_string()).unwrap();
     let err = read_summary(&dir).unwrap_err().to_string();

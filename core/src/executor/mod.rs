@@ -27,8 +27,8 @@ use crate::command::{Command, FeedForward};
 use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
 use crate::driver::{DriverError, RobotDriver};
 use crate::filter::Filter;
-use crate::observation::{Observation, ObservationHistory};
-use crate::policy::Policy;
+use crate::observation::{History, HolePose, Observation, ObservationHistory};
+use crate::policy::{Policy, PolicyContext};
 use crate::primitive::{Primitive, Status, TickContext};
 use crate::robot::{RobotModel, RobotState};
 use crate::safety::{Fault, Limit, Monitor, Peaks, SafetyLimits, Source, Trip, Violation};
@@ -128,6 +128,8 @@ struct LoopState {
     state: RobotState,
     model: RobotModel,
     history: ObservationHistory,
+    /// TCP poses in the nominal hole frame, beside `history` (for models that take the pose).
+    poses: History<HolePose>,
     command: Command,
     hold_pose: Option<Pose>,
     tau_prev: JointVector,
@@ -164,6 +166,12 @@ struct TickResult {
     tree_status: Status,
     /// The stop finished this tick: the trial ends with this reason.
     end: Option<EndReason>,
+}
+
+/// The poses a policy may take beside its 36 inputs (the clock is its runner's).
+fn policy_context(poses: &History<HolePose>) -> PolicyContext {
+    let f32s = |p: HolePose| p.0.map(|v| v as f32);
+    PolicyContext { clock_s: 0.0, pose: f32s(poses.current()), pose_prev: f32s(poses.previous()) }
 }
 
 fn trip_reason(t: Trip) -> EndReason {
@@ -214,6 +222,7 @@ impl Executor {
             state: RobotState::default(),
             model: RobotModel::default(),
             history: ObservationHistory::default(),
+            poses: History::default(),
             command: Command::hold(Pose::identity()),
             hold_pose: None,
             tau_prev: JointVector::zeros(),
@@ -326,6 +335,7 @@ impl Executor {
         }
         let ls = &mut self.loop_state;
         ls.history.clear();
+        ls.poses.clear();
         ls.hold_pose = None;
         ls.filter_engaged = false;
         ls.feed_forward = Wrench::zeros();
@@ -513,6 +523,15 @@ impl Executor {
         ls.history.push(obs);
         let local = self.config.hole.inverse() * ls.state.pose;
         let hole_position = local.translation.vector;
+        let rotation = local.rotation.scaled_axis();
+        ls.poses.push(HolePose([
+            hole_position.x,
+            hole_position.y,
+            hole_position.z,
+            rotation.x,
+            rotation.y,
+            rotation.z,
+        ]));
         let depth_m = hole_position.z;
         self.signals.publish(&SignalValues {
             time_s,
@@ -566,6 +585,7 @@ impl Executor {
                         ls.filter_engaged = true;
                     }
                     let input = ls.history.policy_input();
+                    let context = policy_context(&ls.poses);
                     if ls.realtime_policy.is_none()
                         && self.worker.is_none()
                         && let Some(p) = self.policy.take()
@@ -574,9 +594,9 @@ impl Executor {
                         self.worker = PolicyWorker::start(p);
                     }
                     let target = if let Some(rt) = ls.realtime_policy.as_mut() {
-                        rt.tick(&input, ls.action_age_ticks)
+                        rt.tick(&input, &context, ls.action_age_ticks)
                     } else if let Some(w) = self.worker.as_mut() {
-                        ls.virtual_policy.tick(w, ls.inference_deadline, time_s, &input)
+                        ls.virtual_policy.tick(w, ls.inference_deadline, time_s, &input, &context)
                     } else {
                         Err(PolicyStop::Failed(crate::plugin::PluginError::Failed(
                             "a primitive asked for the policy, but the task names none".into(),
@@ -682,6 +702,7 @@ impl Executor {
                 phase: if ls.stop.is_some() { "stop" } else { self.tree.active_phase() },
                 depth_m,
                 position_m: [p.x, p.y, p.z],
+                hole_pose: ls.poses.current().0,
                 equivalent_action,
             });
         }

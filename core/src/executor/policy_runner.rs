@@ -15,9 +15,10 @@
 
 use super::policy_worker::{CallError, PolicyWorker};
 use super::slot::SeqSlot;
+use crate::observation::POSE_LEN;
 use crate::observation::PolicyInput;
 use crate::plugin::{PluginError, contain};
-use crate::policy::Policy;
+use crate::policy::{Policy, PolicyContext};
 use crate::spatial::Wrench;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -99,14 +100,16 @@ impl VirtualPolicy {
         self.policy_ns = 0;
     }
 
-    /// F_df at `now_s`, starting a new inference on `input` when the last one has been
-    /// delivered. A non-finite input is refused: the policy is not called.
+    /// F_df at `now_s`, starting a new inference on `input` (and `context`, whose clock this
+    /// runner sets) when the last one has been delivered. A non-finite input is refused: the
+    /// policy is not called.
     pub fn tick(
         &mut self,
         policy: &mut PolicyWorker,
         deadline: Duration,
         now_s: f64,
         input: &PolicyInput,
+        context: &PolicyContext,
     ) -> Result<Wrench, PolicyStop> {
         self.policy_ns = 0;
         if let Some((due, a)) = self.pending
@@ -116,11 +119,12 @@ impl VirtualPolicy {
             self.pending = None;
         }
         if self.pending.is_none() {
-            if input.iter().any(|x| !x.is_finite()) {
+            if input.iter().chain(&context.pose).chain(&context.pose_prev).any(|x| !x.is_finite()) {
                 return Err(PolicyStop::BadInput);
             }
             let clock_s = now_s - *self.first_call_s.get_or_insert(now_s);
-            let (a, took) = policy.act(input, clock_s, deadline).map_err(|e| match e {
+            let context = PolicyContext { clock_s, ..*context };
+            let (a, took) = policy.act(input, &context, deadline).map_err(|e| match e {
                 CallError::Stalled(d) => PolicyStop::Stalled(d.as_secs_f64()),
                 CallError::Lost => PolicyStop::Lost,
                 CallError::Failed(e) => PolicyStop::Failed(e),
@@ -144,9 +148,13 @@ impl VirtualPolicy {
     }
 }
 
+/// Values of the real-time runner's input slot: the 36 inputs, then the pose now and 6 ticks
+/// back.
+const RT_INPUT_LEN: usize = 36 + 2 * POSE_LEN;
+
 /// The real-time runner: a thread owning the policy.
 pub struct RealtimePolicy {
-    input: Arc<SeqSlot<36>>,
+    input: Arc<SeqSlot<RT_INPUT_LEN>>,
     output: Arc<SeqSlot<6>>,
     stop: Arc<AtomicBool>,
     failed: Arc<AtomicBool>,
@@ -160,7 +168,7 @@ pub struct RealtimePolicy {
 impl RealtimePolicy {
     /// Starts the thread. It waits for the first observation, then infers in a loop.
     pub fn start(mut policy: Box<dyn Policy>) -> Self {
-        let input = Arc::new(SeqSlot::<36>::default());
+        let input = Arc::new(SeqSlot::<RT_INPUT_LEN>::default());
         let output = Arc::new(SeqSlot::<6>::default());
         let stop = Arc::new(AtomicBool::new(false));
         let failed = Arc::new(AtomicBool::new(false));
@@ -172,19 +180,20 @@ impl RealtimePolicy {
                 // The policy's clock: wall-clock seconds since the first observation.
                 let mut first: Option<std::time::Instant> = None;
                 while !s.load(Ordering::Relaxed) {
-                    let obs = match i.read() {
+                    let slot = match i.read() {
                         Some((v, n)) if n > 0 => v,
                         _ => {
                             std::thread::sleep(std::time::Duration::from_micros(100));
                             continue;
                         }
                     };
-                    if obs.iter().any(|x| !x.is_finite()) {
+                    if slot.iter().any(|x| !x.is_finite()) {
                         std::thread::sleep(std::time::Duration::from_micros(100));
                         continue;
                     }
                     let clock_s = first.get_or_insert_with(std::time::Instant::now).elapsed().as_secs_f64();
-                    match contain(|| policy.act_at(&obs, clock_s)) {
+                    let (obs, context) = split_slot(&slot, clock_s);
+                    match contain(|| policy.act_at(&obs, &context)) {
                         // A non-finite action is handed on as it is: the executor's checks
                         // see it and stop the trial.
                         Ok(a) => o.write(&a),
@@ -203,10 +212,15 @@ impl RealtimePolicy {
         Self { input, output, stop, failed, error, handle, latest: Wrench::zeros(), version: 0, age_ticks: 0 }
     }
 
-    /// Publishes the observation and returns the latest F_df (zero before the first action).
-    /// An action older than `max_age_ticks` control ticks (counted from the first call, so a
-    /// policy that never answers trips too) stops the trial.
-    pub fn tick(&mut self, input: &PolicyInput, max_age_ticks: u64) -> Result<Wrench, PolicyStop> {
+    /// Publishes the observation (and the poses of `context`) and returns the latest F_df
+    /// (zero before the first action). An action older than `max_age_ticks` control ticks
+    /// (counted from the first call, so a policy that never answers trips too) stops the trial.
+    pub fn tick(
+        &mut self,
+        input: &PolicyInput,
+        context: &PolicyContext,
+        max_age_ticks: u64,
+    ) -> Result<Wrench, PolicyStop> {
         if self.handle.is_none() {
             return Err(PolicyStop::Failed(PluginError::Failed(
                 "the policy thread could not be started".into(),
@@ -218,7 +232,11 @@ impl RealtimePolicy {
                 e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into())),
             ));
         }
-        self.input.write(input);
+        let mut slot = [0.0f32; RT_INPUT_LEN];
+        slot[..36].copy_from_slice(input);
+        slot[36..36 + POSE_LEN].copy_from_slice(&context.pose);
+        slot[36 + POSE_LEN..].copy_from_slice(&context.pose_prev);
+        self.input.write(&slot);
         match self.output.read() {
             Some((a, n)) if n > 0 && n != self.version => {
                 self.latest = to_wrench(&a);
@@ -252,6 +270,16 @@ impl RealtimePolicy {
     }
 }
 
+/// The policy input and context of a real-time input slot, at the policy's clock `clock_s`.
+fn split_slot(slot: &[f32; RT_INPUT_LEN], clock_s: f64) -> (PolicyInput, PolicyContext) {
+    let mut obs = [0.0f32; 36];
+    obs.copy_from_slice(&slot[..36]);
+    let mut context = PolicyContext { clock_s, ..PolicyContext::default() };
+    context.pose.copy_from_slice(&slot[36..36 + POSE_LEN]);
+    context.pose_prev.copy_from_slice(&slot[36 + POSE_LEN..]);
+    (obs, context)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -276,7 +304,7 @@ mod tests {
             .map(|k| {
                 let mut input = [0.0; 36];
                 input[0] = k as f32;
-                r.tick(&mut w, deadline, k as f64 * 1e-3, &input).expect("acts")[0]
+                r.tick(&mut w, deadline, k as f64 * 1e-3, &input, &PolicyContext::default()).expect("acts")[0]
             })
             .collect()
     }

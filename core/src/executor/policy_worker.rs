@@ -5,14 +5,14 @@
 
 use crate::observation::PolicyInput;
 use crate::plugin::{PluginError, contain};
-use crate::policy::{Policy, PolicyOutput};
+use crate::policy::{Policy, PolicyContext, PolicyOutput};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 enum Request {
-    Act(PolicyInput, f64),
+    Act(PolicyInput, PolicyContext),
     Reset(u64),
 }
 
@@ -80,9 +80,9 @@ impl PolicyWorker {
                     };
                     let Some(req) = req else { break };
                     let reply = match req {
-                        Request::Act(input, clock_s) => {
+                        Request::Act(input, context) => {
                             let t0 = Instant::now();
-                            let a = contain(|| policy.act_at(&input, clock_s));
+                            let a = contain(|| policy.act_at(&input, &context));
                             Reply::Act(a, t0.elapsed())
                         }
                         Request::Reset(seed) => {
@@ -138,14 +138,15 @@ impl PolicyWorker {
         }
     }
 
-    /// One action at the policy's clock `clock_s` [s], and the time the policy itself took.
+    /// One action in `context` (the policy's clock, the pose), and the time the policy itself
+    /// took.
     pub fn act(
         &mut self,
         input: &PolicyInput,
-        clock_s: f64,
+        context: &PolicyContext,
         deadline: Duration,
     ) -> Result<(PolicyOutput, Duration), CallError> {
-        match self.call(Request::Act(*input, clock_s), deadline)? {
+        match self.call(Request::Act(*input, *context), deadline)? {
             Reply::Act(Ok(a), took) => Ok((a, took)),
             Reply::Act(Err(e), _) => Err(CallError::Failed(e)),
             Reply::Reset => Err(CallError::Lost),

@@ -24,6 +24,8 @@ pub struct TraceRow {
     pub depth_m: f64,
     /// TCP position in the base frame [m].
     pub position_m: [f64; 3],
+    /// TCP pose in the nominal hole frame: position [m], rotation vector [rad].
+    pub hole_pose: [f64; 6],
     /// The equivalent action a_eq, TCP frame [N, Nm], when the executor has a reference
     /// ([`super::Executor::set_equivalent_reference`]): the feed-forward under which the
     /// reference primitive's own spring-damper sends this tick's commanded wrench. NaN where

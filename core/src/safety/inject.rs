@@ -14,7 +14,7 @@ use crate::driver::{DriverError, DriverInfo, RobotDriver, TrialSetup};
 use crate::filter::Filter;
 use crate::observation::PolicyInput;
 use crate::plugin::PluginError;
-use crate::policy::{Policy, PolicyOutput};
+use crate::policy::{Policy, PolicyContext, PolicyOutput};
 use crate::robot::{RobotModel, RobotState};
 use crate::spatial::{JointVector, Wrench};
 use serde::{Deserialize, Serialize};
@@ -232,7 +232,7 @@ impl Policy for FaultyPolicy {
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
         self.faulty(|p| p.act(input))
     }
-    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
-        self.faulty(|p| p.act_at(input, clock_s))
+    fn act_at(&mut self, input: &PolicyInput, context: &PolicyContext) -> Result<PolicyOutput, PluginError> {
+        self.faulty(|p| p.act_at(input, context))
     }
 }

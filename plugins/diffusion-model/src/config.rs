@@ -6,6 +6,7 @@
 
 use crate::ModelError;
 use serde::{Deserialize, Serialize};
+use tacdiff_core::policy::PolicyContext;
 
 /// Widest fc1..fc3 accepted: the paper's sizes are N = 128..1024; 4096 leaves room to explore
 /// while keeping a model under 150 MB (a config is checked before anything is allocated).
@@ -48,9 +49,27 @@ pub struct ModelConfig {
     pub residual_div: f64,
     /// Whether each observation carries the policy's clock as a 19th value (not in the paper;
     /// `tacdiff train --clock`): the seconds since the hand-over to the policy primitive, and for
-    /// the previous observation that time minus [`CLOCK_LAG_S`]. The 18 paper values stay first.
+    /// the previous observation that time minus [`CLOCK_LAG_S`]. It comes last in each
+    /// observation.
     pub clock: bool,
+    /// Where the clock input stops counting [s] (`tacdiff train --clock-max`): the network sees
+    /// min(clock, clock_max_s), in training and in use, so that trials that last longer than
+    /// the demonstrations' timed part do not feed it clocks it never saw. `None`: no limit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_max_s: Option<f64>,
+    /// Whether each observation carries the TCP pose in the nominal hole frame (not in the
+    /// paper; `tacdiff train --pose`): position [m] and rotation vector [rad], after the paper's
+    /// values and before the clock.
+    pub pose: bool,
+    /// Whether each observation keeps the internal wrench f_in, tau_in (true: the paper's).
+    /// False (`tacdiff train --no-internal-wrench`) drops those 6 values: in simulation they
+    /// are the previous tick's whole command, so a model of the feed-forward can copy its own
+    /// last output from them (a loop gain near 1 in closed loop).
+    pub internal_wrench: bool,
 }
+
+/// Where the internal wrench lies in the paper's observation (f_in xyz, tau_in xyz).
+const INTERNAL: std::ops::Range<usize> = 6..12;
 
 /// Values of one observation of the paper (f_ext, tau_ext, f_in, tau_in, v, omega).
 pub const PAPER_OBS_DIM: usize = 18;
@@ -59,15 +78,8 @@ pub const PAPER_OBS_DIM: usize = 18;
 /// released buffer's -1 and -7).
 pub const CLOCK_LAG_S: f64 = 0.006;
 
-/// The network input of a clock model: o_curr, clock, o_prev, clock - [`CLOCK_LAG_S`], from the
-/// policy's 36 inputs (o_curr then o_prev) and its clock [s].
-pub fn clocked_input(input: &[f32; 2 * PAPER_OBS_DIM], clock_s: f64, out: &mut [f32; 2 * PAPER_OBS_DIM + 2]) {
-    let n = PAPER_OBS_DIM;
-    out[..n].copy_from_slice(&input[..n]);
-    out[n] = clock_s as f32;
-    out[n + 1..2 * n + 1].copy_from_slice(&input[n..]);
-    out[2 * n + 1] = (clock_s - CLOCK_LAG_S) as f32;
-}
+/// Widest network input the layout functions write (two observations of every value).
+pub const MAX_INPUT_WIDTH: usize = 2 * (PAPER_OBS_DIM + 6 + 1);
 
 impl Default for ModelConfig {
     fn default() -> Self {
@@ -93,7 +105,65 @@ impl ModelConfig {
             leaky_slope: 0.01,
             residual_div: 1.414,
             clock: false,
+            clock_max_s: None,
+            pose: false,
+            internal_wrench: true,
         }
+    }
+
+    /// Whether the model takes anything but the paper's 36 inputs (the clock, the pose), or
+    /// drops part of them: its input is built by [`Self::network_input`].
+    pub fn has_extra_inputs(&self) -> bool {
+        self.clock || self.pose || !self.internal_wrench
+    }
+
+    /// Values of one observation in this layout: the paper's 18, less the internal wrench's 6
+    /// when it is dropped, plus 6 with the pose and 1 with the clock.
+    pub fn layout_obs_dim(&self) -> usize {
+        PAPER_OBS_DIM - if self.internal_wrench { 0 } else { INTERNAL.len() }
+            + if self.pose { 6 } else { 0 }
+            + usize::from(self.clock)
+    }
+
+    /// Writes one observation's values in this layout into `out` (at least
+    /// [`Self::layout_obs_dim`] long) and returns how many: the paper's values in their order
+    /// (without f_in, tau_in unless `internal_wrench`), the pose, the clock [s].
+    pub fn write_observation(&self, obs: &[f32], pose: &[f32; 6], clock_s: f32, out: &mut [f32]) -> usize {
+        let mut n = 0;
+        for (i, v) in obs.iter().take(PAPER_OBS_DIM).enumerate() {
+            if self.internal_wrench || !INTERNAL.contains(&i) {
+                out[n] = *v;
+                n += 1;
+            }
+        }
+        if self.pose {
+            out[n..n + 6].copy_from_slice(pose);
+            n += 6;
+        }
+        if self.clock {
+            out[n] = self.clock_max_s.map_or(clock_s, |m| clock_s.min(m as f32));
+            n += 1;
+        }
+        n
+    }
+
+    /// The network input from the policy's 36 inputs (o_curr then o_prev) and its context:
+    /// o_curr, then o_prev, each in this layout (the previous observation's clock is
+    /// [`CLOCK_LAG_S`] earlier). Writes [`Self::input_width`] values into `out` (at least that
+    /// long) and returns how many.
+    pub fn network_input(
+        &self,
+        input: &[f32; 2 * PAPER_OBS_DIM],
+        context: &PolicyContext,
+        out: &mut [f32],
+    ) -> usize {
+        let n = self.write_observation(&input[..PAPER_OBS_DIM], &context.pose, context.clock_s as f32, out);
+        n + self.write_observation(
+            &input[PAPER_OBS_DIM..],
+            &context.pose_prev,
+            (context.clock_s - CLOCK_LAG_S) as f32,
+            &mut out[n..],
+        )
     }
 
     /// DF1..DF4 by index 1..4 (N = 128 * 2^(k-1)).
@@ -140,12 +210,20 @@ impl ModelConfig {
                 self.obs_dim, self.action_dim
             ));
         }
-        if self.clock && self.obs_dim != PAPER_OBS_DIM + 1 {
+        if self.has_extra_inputs() && self.obs_dim != self.layout_obs_dim() {
             return bad(format!(
-                "clock = true needs obs_dim = {} (the paper's {PAPER_OBS_DIM} values and the clock), not {}",
-                PAPER_OBS_DIM + 1,
+                "clock = {}, pose = {}, internal_wrench = {} need obs_dim = {}, not {}",
+                self.clock,
+                self.pose,
+                self.internal_wrench,
+                self.layout_obs_dim(),
                 self.obs_dim
             ));
+        }
+        if let Some(m) = self.clock_max_s
+            && !(self.clock && m.is_finite() && m > 0.0)
+        {
+            return bad(format!("clock_max_s = {m} (needs clock = true and a positive number of seconds)"));
         }
         if self.n_obs != 2 {
             return bad(format!("n_obs = {} (the network takes exactly 2 observations)", self.n_obs));

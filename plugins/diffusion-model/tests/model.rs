@@ -240,3 +240,38 @@ fn normalisation_is_a_config_value() {
     assert_eq!(a.len(), 6);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_input_layout_is_checked_and_the_clock_stops_at_its_limit() {
+    use tacdiff_core::policy::PolicyContext;
+    // Extra inputs need the matching observation width.
+    let mut c = ModelConfig { pose: true, ..ModelConfig::with_hidden(128) };
+    let e = c.validate().expect_err("obs_dim 18 with the pose");
+    assert!(e.to_string().contains("need obs_dim = 24"), "{e}");
+    c.obs_dim = c.layout_obs_dim();
+    c.validate().expect("24 with the pose");
+    c.clock_max_s = Some(4.0);
+    assert!(c.validate().expect_err("a limit without the clock").to_string().contains("clock_max_s"));
+    c.clock = true;
+    c.obs_dim = c.layout_obs_dim();
+    c.validate().expect("pose, clock and its limit");
+    c.clock_max_s = Some(-1.0);
+    assert!(c.validate().is_err());
+    c.clock_max_s = Some(4.0);
+    let input: [f32; 36] = std::array::from_fn(|i| i as f32);
+    let mut x = [0.0f32; tacdiff_diffusion_model::MAX_INPUT_WIDTH];
+    for (clock_s, now, before) in [(1.0, 1.0, 0.994), (9.0, 4.0, 4.0)] {
+        let ctx = PolicyContext { clock_s, pose: [0.5; 6], pose_prev: [0.25; 6] };
+        let n = c.network_input(&input, &ctx, &mut x);
+        assert_eq!(n, 50);
+        assert_eq!(x[..18], input[..18]);
+        assert_eq!((x[18], x[23], x[24]), (0.5, 0.5, now as f32), "clock {clock_s}");
+        assert_eq!((x[25], x[43], x[48], x[49]), (18.0, 0.25, 0.25, before as f32), "clock {clock_s}");
+    }
+    // The JSON of a paper model is unchanged: no new keys beyond the flags' defaults.
+    let paper = ModelConfig::with_hidden(128);
+    assert!(!paper.has_extra_inputs());
+    assert!(!paper.to_json().contains("clock_max_s"));
+    let round = ModelConfig::from_json(&c.to_json(), "test").expect("round trip");
+    assert_eq!(round, c);
+}

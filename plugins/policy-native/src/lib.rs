@@ -26,9 +26,9 @@ use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
 use tacdiff_core::params::{ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
-use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
+use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
-use tacdiff_diffusion_model::{Model, ModelError};
+use tacdiff_diffusion_model::{MAX_INPUT_WIDTH, Model, ModelConfig, ModelError};
 use thiserror::Error;
 
 /// Errors of the native backend.
@@ -98,8 +98,8 @@ pub struct NativePolicy {
     calls: usize,
     action_dim: usize,
     step_bytes: usize,
-    /// Whether the model takes the policy's clock (`ModelConfig::clock`).
-    clock: bool,
+    /// The model's input layout (`ModelConfig::has_extra_inputs`: clock, pose, no f_in).
+    layout: ModelConfig,
 }
 
 impl NativePolicy {
@@ -139,7 +139,7 @@ impl NativePolicy {
             calls,
             action_dim: a,
             step_bytes,
-            clock: m.config.clock,
+            layout: m.config.clone(),
         })
     }
 
@@ -259,21 +259,23 @@ impl Policy for NativePolicy {
     }
 
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
-        if self.clock {
+        if self.layout.has_extra_inputs() {
             return Err(PluginError::Failed(
-                "the model takes the policy's clock (trained with --clock): call act_at".into(),
+                "the model takes inputs beside the paper's 36 (trained with --clock, --pose or \
+                 --no-internal-wrench): call act_at"
+                    .into(),
             ));
         }
         self.act_inputs(input)
     }
 
-    fn act_at(&mut self, input: &PolicyInput, clock_s: f64) -> Result<PolicyOutput, PluginError> {
-        if !self.clock {
+    fn act_at(&mut self, input: &PolicyInput, context: &PolicyContext) -> Result<PolicyOutput, PluginError> {
+        if !self.layout.has_extra_inputs() {
             return self.act_inputs(input);
         }
-        let mut x = [0.0f32; 38];
-        tacdiff_diffusion_model::clocked_input(input, clock_s, &mut x);
-        self.act_inputs(&x)
+        let mut x = [0.0f32; MAX_INPUT_WIDTH];
+        let n = self.layout.network_input(input, context, &mut x);
+        self.act_inputs(&x[..n])
     }
 }
 
@@ -346,10 +348,10 @@ impl NativeFactory {
         let opts = NativeOptions { threads, precision, trace: params.flag("trace"), seed, isa: None };
         let m = Model::load(Path::new(path))?;
         let c = &m.config;
-        let fed = if c.clock { 19 } else { 18 };
+        let fed = if c.has_extra_inputs() { c.layout_obs_dim() } else { 18 };
         if c.n_obs != 2 || c.obs_dim != fed {
             return Err(NativeError::Unsupported(format!(
-                "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2; 19 x 2 with the clock)",
+                "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2; other widths only with the clock, pose or internal-wrench flags of model.json)",
                 c.input_width(),
                 c.obs_dim,
                 c.n_obs

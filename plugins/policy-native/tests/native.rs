@@ -1,7 +1,7 @@
 //! The native sampler against the reference sampler of tacdiff-diffusion-model.
 
 use tacdiff_core::params::{ParamValue, Params};
-use tacdiff_core::policy::{Policy, PolicyFactory};
+use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory};
 use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
 use tacdiff_diffusion_model::{Model, ModelConfig, Schedule};
 use tacdiff_policy_native::{Isa, NativeFactory, NativeOptions, NativePolicy, Precision};
@@ -269,36 +269,82 @@ fn bf16_on_every_isa_agrees() {
 
 #[test]
 fn a_clock_model_reads_the_clock_and_refuses_to_run_without_it() {
-    let d = std::env::temp_dir().join(format!("tacdiff-native-clock-{}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("dir");
     let c = ModelConfig { clock: true, obs_dim: 19, normalise: false, ..ModelConfig::with_hidden(128) };
-    let m = Model::random(&c, 21).expect("model");
-    let path = d.join("clock.safetensors");
+    let ctx = |clock_s: f64| PolicyContext { clock_s, ..PolicyContext::default() };
+    let actions =
+        extra_input_model_matches_the_reference(&c, "clock", &[ctx(0.0), ctx(2.5)], |x, input, c| {
+            // [o_curr, clock, o_prev, clock - 6 ms]
+            assert_eq!(x.len(), 38);
+            assert_eq!(x[..18], input[..18]);
+            assert_eq!(x[18], c.clock_s as f32);
+            assert_eq!(x[19..37], input[18..]);
+            assert_eq!(x[37], (c.clock_s - 0.006) as f32);
+        });
+    assert_ne!(actions[0], actions[1], "the clock changed nothing");
+}
+
+#[test]
+fn a_pose_model_without_the_internal_wrench_reads_the_pose_and_not_f_in() {
+    let c = ModelConfig {
+        clock: true,
+        pose: true,
+        internal_wrench: false,
+        obs_dim: 19,
+        normalise: false,
+        ..ModelConfig::with_hidden(128)
+    };
+    let a =
+        PolicyContext { clock_s: 0.5, pose: [0.001, -0.002, 0.01, 0.02, -0.01, 0.03], pose_prev: [0.0; 6] };
+    let b = PolicyContext { pose: [-0.001, 0.002, 0.0, 0.0, 0.01, -0.03], ..a };
+    let actions = extra_input_model_matches_the_reference(&c, "pose", &[a, b], |x, input, c| {
+        // [f_ext, twist, pose, clock] now, then 6 ticks back
+        assert_eq!(x.len(), 38);
+        assert_eq!(x[..6], input[..6]);
+        assert_eq!(x[6..12], input[12..18]);
+        assert_eq!(x[12..18], c.pose);
+        assert_eq!(x[18], c.clock_s as f32);
+        assert_eq!(x[19..25], input[18..24]);
+        assert_eq!(x[25..31], input[30..36]);
+        assert_eq!(x[31..37], c.pose_prev);
+    });
+    assert_ne!(actions[0], actions[1], "the pose changed nothing");
+}
+
+/// Saves a random model of config `c`, runs it through the `native` backend in each context
+/// (same seed, same observation), checks the network input with `check` and the action against
+/// the reference sampler on that input; returns the actions.
+fn extra_input_model_matches_the_reference(
+    c: &ModelConfig,
+    name: &str,
+    contexts: &[PolicyContext],
+    check: impl Fn(&[f32], &[f32; 36], &PolicyContext),
+) -> Vec<[f32; 6]> {
+    let d = std::env::temp_dir().join(format!("tacdiff-native-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("dir");
+    let m = Model::random(c, 21).expect("model");
+    let path = d.join("extra.safetensors");
     m.save(&path).expect("save");
     let f = NativeFactory;
     let mut pol =
         f.create(&params(&path.display().to_string(), &[("seed", ParamValue::Integer(5))])).expect("create");
     let input: [f32; 36] = obs(3).try_into().expect("36");
-    let e = pol.act(&input).expect_err("no clock");
-    assert!(e.to_string().contains("clock"), "{e}");
-    // Same seed, same observation: the action follows the clock, and equals the reference
-    // sampler on [o_curr, clock, o_prev, clock - 6 ms].
+    let e = pol.act(&input).expect_err("no context");
+    assert!(e.to_string().contains("act_at"), "{e}");
     let s = Schedule::new(&m.config);
     let mut actions = Vec::new();
-    for clock in [0.0, 2.5] {
+    for ctx in contexts {
         pol.reset(5);
-        let a = pol.act_at(&input, clock).expect("act_at");
-        let mut x = [0.0f32; 38];
-        tacdiff_diffusion_model::clocked_input(&input, clock, &mut x);
-        assert_eq!(x[18], clock as f32);
-        assert_eq!(x[37], (clock - 0.006) as f32);
+        let a = pol.act_at(&input, ctx).expect("act_at");
+        let mut x = [0.0f32; tacdiff_diffusion_model::MAX_INPUT_WIDTH];
+        let n = m.config.network_input(&input, ctx, &mut x);
+        check(&x[..n], &input, ctx);
         let mut rng = noise_rng(5);
         let mut noise = vec![0.0f32; m.config.noise_len()];
         fill_standard_normal(&mut rng, &mut noise);
-        let r = m.sample(&s, &x, &noise, None).expect("reference");
-        assert!(rel_err(&a, &r) < 1e-4, "clock {clock}: {a:?} vs {r:?}");
+        let r = m.sample(&s, &x[..n], &noise, None).expect("reference");
+        assert!(rel_err(&a, &r) < 1e-4, "{ctx:?}: {a:?} vs {r:?}");
         actions.push(a);
     }
-    assert_ne!(actions[0], actions[1], "the clock changed nothing");
     let _ = std::fs::remove_dir_all(&d);
+    actions
 }

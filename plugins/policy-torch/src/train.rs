@@ -11,28 +11,29 @@ use tacdiff_diffusion_model::{Model, ModelConfig, Schedule};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Kind, Tensor};
 
-/// Training inputs and targets: rows of 36 inputs (current observation, then the one `lag`
-/// ticks back; 38 with the clock after each) and the 6-value action commanded at the current
-/// tick.
+/// Training inputs and targets: rows of the network input (the current observation, then the
+/// one `lag` ticks back, each in the model's layout: the paper's 18 values, or with the clock,
+/// the pose or without the internal wrench as `ModelConfig` says) and the 6-value action
+/// commanded at the current tick.
 #[derive(Clone, Debug, Default)]
 pub struct TrainingSet {
-    /// Row-major [n, 36] (or [n, 38] with the clock).
+    /// Row-major [n, width].
     pub inputs: Vec<f32>,
     /// Row-major [n, 6].
     pub actions: Vec<f32>,
-    /// Whether each observation carries the clock (`ModelConfig::clock`).
-    pub clock: bool,
+    /// The input layout (`ModelConfig::has_extra_inputs`); `None`: the paper's 36 values.
+    pub layout: Option<ModelConfig>,
 }
 
 impl TrainingSet {
-    /// An empty set whose rows carry the clock or not.
-    pub fn new(clock: bool) -> Self {
-        Self { clock, ..Self::default() }
+    /// An empty set whose rows follow `layout` (its clock, pose and internal-wrench choices).
+    pub fn new(layout: &ModelConfig) -> Self {
+        Self { layout: layout.has_extra_inputs().then(|| layout.clone()), ..Self::default() }
     }
 
-    /// Values per row: 36, or 38 with the clock.
+    /// Values per row: 36, or the layout's input width.
     pub fn width(&self) -> usize {
-        if self.clock { 38 } else { 36 }
+        self.layout.as_ref().map_or(36, |l| 2 * l.layout_obs_dim())
     }
 
     /// Samples.
@@ -45,36 +46,56 @@ impl TrainingSet {
         self.actions.is_empty()
     }
 
+    /// Whether the rows need the episodes' poses.
+    pub fn needs_pose(&self) -> bool {
+        self.layout.as_ref().is_some_and(|l| l.pose)
+    }
+
     /// Adds the ticks of one episode for which `keep` is true and that have `lag` ticks of
     /// history (the released data buffer pairs sample k with sample k - 6).
     ///
-    /// With the clock, each observation is followed by its time since the episode's first kept
-    /// tick (the hand-over) [s], at `fps` frames per second.
+    /// With the clock, each observation carries its time since the episode's first kept
+    /// tick (the hand-over) [s], at `fps` frames per second; with the pose, the `poses` of its
+    /// tick (which must then be as many as the states).
     pub fn push_episode(
         &mut self,
         states: &[[f32; 18]],
+        poses: &[[f32; 6]],
         actions: &[[f32; 6]],
         keep: &[bool],
         lag: usize,
         fps: f64,
-    ) {
+    ) -> Result<(), TorchError> {
         let n = states.len().min(actions.len()).min(keep.len());
+        if self.needs_pose() && poses.len() < n {
+            return Err(TorchError::Option(format!(
+                "{} poses for {n} frames: the model takes the pose",
+                poses.len()
+            )));
+        }
         let start = keep.iter().position(|k| *k).unwrap_or(0);
         let clock = |k: usize| ((k as f64 - start as f64) / fps) as f32;
+        let mut buf = [0.0f32; tacdiff_diffusion_model::MAX_INPUT_WIDTH];
         for k in lag..n {
             if !keep[k] {
                 continue;
             }
-            self.inputs.extend_from_slice(&states[k]);
-            if self.clock {
-                self.inputs.push(clock(k));
-            }
-            self.inputs.extend_from_slice(&states[k - lag]);
-            if self.clock {
-                self.inputs.push(clock(k - lag));
+            match &self.layout {
+                None => {
+                    self.inputs.extend_from_slice(&states[k]);
+                    self.inputs.extend_from_slice(&states[k - lag]);
+                }
+                Some(l) => {
+                    for j in [k, k - lag] {
+                        let pose = poses.get(j).copied().unwrap_or_default();
+                        let w = l.write_observation(&states[j], &pose, clock(j), &mut buf);
+                        self.inputs.extend_from_slice(&buf[..w]);
+                    }
+                }
             }
             self.actions.extend_from_slice(&actions[k]);
         }
+        Ok(())
     }
 
     /// Keeps every `stride`-th sample (a smaller set for a short budget).
@@ -191,14 +212,23 @@ pub fn train(
 ) -> Result<TrainOutcome, TorchError> {
     cfg.model.validate()?;
     let c = &cfg.model;
-    if c.input_width() != data.width() || c.clock != data.clock || c.action_dim != 6 {
+    let layout_of = |l: Option<&ModelConfig>| l.map(|l| (l.clock, l.pose, l.internal_wrench));
+    if c.input_width() != data.width()
+        || layout_of(c.has_extra_inputs().then_some(c)) != layout_of(data.layout.as_ref())
+        || c.action_dim != 6
+    {
+        let words = |l: Option<(bool, bool, bool)>| {
+            l.map_or("the paper's inputs".to_string(), |(c, p, i)| {
+                format!("clock {c}, pose {p}, internal wrench {i}")
+            })
+        };
         return Err(TorchError::Unsupported(format!(
-            "a {} -> {} model (clock {}) for rows of {} (clock {})",
+            "a {} -> {} model ({}) for rows of {} ({})",
             c.input_width(),
             c.action_dim,
-            c.clock,
+            words(layout_of(c.has_extra_inputs().then_some(c))),
             data.width(),
-            data.clock
+            words(layout_of(data.layout.as_ref()))
         )));
     }
     if cfg.batch == 0 || cfg.epochs == 0 || cfg.val_every == 0 {

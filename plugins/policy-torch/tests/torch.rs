@@ -196,8 +196,9 @@ fn a_clock_set_carries_the_time_since_the_hand_over_and_trains_a_clock_model() {
     let states: Vec<[f32; 18]> = (0..12).map(|k| [k as f32; 18]).collect();
     let actions: Vec<[f32; 6]> = (0..12).map(|k| [k as f32 * 0.5; 6]).collect();
     let keep: Vec<bool> = (0..12).map(|k| k >= 4).collect();
-    let mut set = TrainingSet::new(true);
-    set.push_episode(&states, &actions, &keep, 2, 1000.0);
+    let clock_layout = ModelConfig { clock: true, obs_dim: 19, ..ModelConfig::with_hidden(128) };
+    let mut set = TrainingSet::new(&clock_layout);
+    set.push_episode(&states, &[], &actions, &keep, 2, 1000.0).expect("rows");
     assert_eq!((set.len(), set.width()), (8, 38));
     let row = &set.inputs[..38];
     assert_eq!((row[0], row[18], row[19], row[37]), (4.0, 0.0, 2.0, -0.002));
@@ -205,12 +206,12 @@ fn a_clock_set_carries_the_time_since_the_hand_over_and_trains_a_clock_model() {
     assert_eq!((last[0], last[18], last[37]), (11.0, 0.007, 0.005));
     // An action that only the clock explains: a clock model learns it, and a paper model
     // is refused on these rows.
-    let mut data = TrainingSet::new(true);
+    let mut data = TrainingSet::new(&clock_layout);
     for e in 0..40 {
         let n = 150;
         let st: Vec<[f32; 18]> = (0..n).map(|k| [((e * 31 + k) % 7) as f32 * 0.1; 18]).collect();
         let ac: Vec<[f32; 6]> = (0..n).map(|k| [if k < 80 { 2.0 } else { -2.0 }; 6]).collect();
-        data.push_episode(&st, &ac, &vec![true; n], 6, 1000.0);
+        data.push_episode(&st, &[], &ac, &vec![true; n], 6, 1000.0).expect("rows");
     }
     let mut model =
         ModelConfig { clock: true, obs_dim: 19, normalise: true, ..ModelConfig::with_hidden(128) };
@@ -229,4 +230,23 @@ fn a_clock_set_carries_the_time_since_the_hand_over_and_trains_a_clock_model() {
     model.obs_dim = 18;
     let e = train(&cfg(&model), &data, |_| {}, |_| {}).expect_err("width mismatch");
     assert!(e.to_string().contains("clock"), "{e}");
+}
+
+#[test]
+fn a_pose_set_without_the_internal_wrench_places_the_pose_and_needs_it() {
+    let layout =
+        ModelConfig { pose: true, internal_wrench: false, obs_dim: 18, ..ModelConfig::with_hidden(128) };
+    let states: Vec<[f32; 18]> = (0..10).map(|k| std::array::from_fn(|i| (k * 100 + i) as f32)).collect();
+    let poses: Vec<[f32; 6]> = (0..10).map(|k| [k as f32 * 1e-3; 6]).collect();
+    let actions = vec![[1.0f32; 6]; 10];
+    let mut set = TrainingSet::new(&layout);
+    set.push_episode(&states, &poses, &actions, &[true; 10], 6, 1000.0).expect("rows");
+    assert_eq!((set.len(), set.width()), (4, 36));
+    let row = &set.inputs[..36];
+    // f_ext of tick 6, then its twist (f_in, tau_in dropped), then its pose; then tick 0's.
+    assert_eq!((row[0], row[5], row[6], row[11]), (600.0, 605.0, 612.0, 617.0));
+    assert_eq!((row[12], row[17]), (0.006, 0.006));
+    assert_eq!((row[18], row[24], row[30]), (0.0, 12.0, 0.0));
+    let e = TrainingSet::new(&layout).push_episode(&states, &[], &actions, &[true; 10], 6, 1000.0);
+    assert!(e.expect_err("no poses").to_string().contains("pose"));
 }
