@@ -17,6 +17,7 @@ pub fn builtin() -> Registry {
     r.add_filter(Arc::new(tacdiff_filter_hold::HoldFilterFactory), PluginSource::BuiltIn);
     r.add_driver(Arc::new(tacdiff_driver_point_mass::PointMassFactory), PluginSource::BuiltIn);
     r.add_driver(Arc::new(tacdiff_driver_mujoco::MujocoDriverFactory::new()), PluginSource::BuiltIn);
+    r.add_driver(Arc::new(tacdiff_driver_franka::FrankaDriverFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_native::NativeFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_onnx::OnnxFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_expert::ExpertPolicyFactory), PluginSource::BuiltIn);

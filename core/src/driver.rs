@@ -43,6 +43,12 @@ pub enum DriverError {
     /// The robot or simulator reported a fault during the trial.
     #[error("driver fault: {0}")]
     Fault(String),
+    /// The robot itself ended the motion (a reflex, a limit of its own, a communication
+    /// violation, a stop from another thread): the text is the robot's reason. The executor
+    /// ends the trial with `EndReason::Fault(Fault::Robot)`, so reports name the robot, not
+    /// the framework, as what stopped it.
+    #[error("robot stopped the motion: {0}")]
+    Robot(String),
 }
 
 /// A robot the executor can drive at 1 kHz.

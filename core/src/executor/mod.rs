@@ -347,7 +347,7 @@ impl Executor {
         while early_end.is_none() && (ticks < limit_ticks || self.loop_state.stop.is_some()) {
             let ls = &mut self.loop_state;
             if let Err(e) = self.driver.read(&mut ls.state, &mut ls.model) {
-                reason = EndReason::Error(e.to_string());
+                reason = driver_end(e);
                 break;
             }
             if first {
@@ -376,7 +376,7 @@ impl Executor {
                 }
             }
             if let Err(e) = self.driver.write(&result.tau) {
-                reason = EndReason::Error(e.to_string());
+                reason = driver_end(e);
                 break;
             }
             ticks += 1;
@@ -693,5 +693,14 @@ impl Executor {
             }
         }
         TickResult { tau, tree_status, end }
+    }
+}
+
+/// How a driver error ends a trial: the robot's own stop as a fault naming the robot's reason,
+/// anything else as an error.
+fn driver_end(e: DriverError) -> EndReason {
+    match e {
+        DriverError::Robot(reason) => EndReason::Fault(Fault::Robot { reason }),
+        other => EndReason::Error(other.to_string()),
     }
 }

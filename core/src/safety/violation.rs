@@ -102,6 +102,12 @@ pub enum Fault {
         /// The script error.
         message: String,
     },
+    /// The robot ended the motion itself (a reflex, its own limits, a lost link, a stop), with
+    /// the robot's reason. Nothing more can be commanded through it in this trial.
+    Robot {
+        /// The robot's reason, as its client library reports it.
+        reason: String,
+    },
 }
 
 fn unit(limit: Limit, axis: Option<u8>) -> &'static str {
@@ -192,6 +198,7 @@ impl fmt::Display for Fault {
                 write!(f, "unphysical {quantity}: {value:.4} beyond the physical bound {bound}")
             }
             Fault::Condition { message } => write!(f, "success condition failed to evaluate: {message}"),
+            Fault::Robot { reason } => write!(f, "robot stopped the motion: {reason}"),
         }
     }
 }

@@ -1,0 +1,339 @@
+//! The driver's task-file parameters and what they resolve to.
+
+use tacdiff_core::params::{ParamSpec, Params};
+
+/// The FER/Panda ready pose [rad] (also a valid FR3 pose).
+pub const READY_Q: [f64; 7] = [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398];
+
+/// libfranka's example lower collision thresholds (contact is flagged above them) [Nm].
+const TORQUE_LOWER: [f64; 7] = [20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0];
+/// Upper collision thresholds (the robot's own reflex stops above them) [Nm]: twice the
+/// example's lower ones, so that the framework's reflexes (doc/safety.md) act first and the
+/// robot's stay a backstop.
+const TORQUE_UPPER: [f64; 7] = [40.0, 40.0, 36.0, 36.0, 32.0, 28.0, 24.0];
+/// Lower Cartesian collision thresholds [N x3, Nm x3].
+const FORCE_LOWER: [f64; 6] = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0];
+/// Upper Cartesian collision thresholds [N x3, Nm x3]: above the 82 N sustained contact the
+/// shipped expert skills need in simulation (doc/safety.md) and below the framework's 150 N
+/// reflex would leave no margin, so the robot's reflex sits just under it.
+const FORCE_UPPER: [f64; 6] = [120.0, 120.0, 120.0, 30.0, 30.0, 30.0];
+
+/// The driver's parameters (task file: `driver: {plugin: franka, params: {...}}`).
+pub const PARAMS: &[ParamSpec] = &[
+    ParamSpec::text(
+        "address",
+        Some(""),
+        "The robot's FCI address: host or host:port (port 1337 when absent); required",
+    ),
+    ParamSpec::text(
+        "realtime",
+        Some("enforce"),
+        "enforce: the control thread must get SCHED_FIFO on a real-time kernel (libfranka's default); ignore: skip the checks (simulators)",
+    ),
+    ParamSpec::integer(
+        "rt_priority",
+        0.0 as i64,
+        0.0,
+        99.0,
+        "SCHED_FIFO priority of the control thread (0: the highest, as libfranka sets it with realtime: enforce)",
+    ),
+    ParamSpec::integer("cpu", -1, -1.0, 1023.0, "Pin the control thread to this CPU (-1: no pinning)"),
+    ParamSpec::flag(
+        "limit_rate",
+        true,
+        "Limit the torque rate to the robot's 1000 Nm/s before sending (libfranka's limit_rate)",
+    ),
+    ParamSpec::scalar(
+        "cutoff_hz",
+        "Hz",
+        100.0,
+        1.0,
+        1000.0,
+        "First-order low-pass cut-off on the commanded torques (1000: off; libfranka's default is 100)",
+    ),
+    ParamSpec::vector(
+        "collision_torque_lower_nm",
+        "Nm",
+        &TORQUE_LOWER,
+        0.0,
+        200.0,
+        "Joint torques above which the robot flags contact",
+    ),
+    ParamSpec::vector(
+        "collision_torque_upper_nm",
+        "Nm",
+        &TORQUE_UPPER,
+        0.0,
+        200.0,
+        "Joint torques above which the robot's own reflex stops the motion",
+    ),
+    ParamSpec::vector(
+        "collision_force_lower",
+        "N, Nm",
+        &FORCE_LOWER,
+        0.0,
+        300.0,
+        "Cartesian forces [N x3] and torques [Nm x3] above which the robot flags contact",
+    ),
+    ParamSpec::vector(
+        "collision_force_upper",
+        "N, Nm",
+        &FORCE_UPPER,
+        0.0,
+        300.0,
+        "Cartesian forces [N x3] and torques [Nm x3] above which the robot's own reflex stops the motion",
+    ),
+    ParamSpec::vector(
+        "ee_xyz_m",
+        "m",
+        &[0.0, 0.0, 0.0],
+        -1.0,
+        1.0,
+        "End-effector frame (the TCP) relative to the nominal end effector set in Desk (NE_T_EE translation)",
+    ),
+    ParamSpec::vector(
+        "ee_rpy_rad",
+        "rad",
+        &[0.0, 0.0, 0.0],
+        -std::f64::consts::PI,
+        std::f64::consts::PI,
+        "End-effector frame rotation relative to the nominal end effector (roll, pitch, yaw about fixed x, y, z)",
+    ),
+    ParamSpec::scalar("load_mass_kg", "kg", 0.0, 0.0, 3.0, "Payload mass (0: no payload is set)"),
+    ParamSpec::vector(
+        "load_com_m",
+        "m",
+        &[0.0, 0.0, 0.0],
+        -1.0,
+        1.0,
+        "Payload centre of mass in the flange frame",
+    ),
+    ParamSpec::vector(
+        "load_inertia_kg_m2",
+        "kg m^2",
+        &[0.0, 0.0, 0.0],
+        0.0,
+        1.0,
+        "Payload principal inertia about its centre of mass (diagonal, flange axes)",
+    ),
+    ParamSpec::flag(
+        "move_to_start",
+        false,
+        "Before each trial, move in joint space to start_q (a real robot cannot re-seed its hole: this is how trials start alike)",
+    ),
+    ParamSpec::vector(
+        "start_q",
+        "rad",
+        &READY_Q,
+        -3.1,
+        3.8,
+        "Joint configuration each trial starts from when move_to_start is on",
+    ),
+    ParamSpec::scalar(
+        "start_speed_rad_s",
+        "rad/s",
+        0.3,
+        0.01,
+        1.0,
+        "Peak joint speed of the move to start_q",
+    ),
+    ParamSpec::text(
+        "model",
+        Some("robot"),
+        "Dynamic model: robot (the URDF the robot serves; an FER's built-in model on FCI v5) or fer (franka-rs's built-in FER/Panda model)",
+    ),
+];
+
+/// Whether real-time scheduling is required.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Realtime {
+    /// The control thread must run SCHED_FIFO on a real-time kernel.
+    Enforce,
+    /// Skip the checks.
+    Ignore,
+}
+
+/// Where the dynamic model comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelSource {
+    /// What the robot serves.
+    Robot,
+    /// franka-rs's built-in FER model.
+    Fer,
+}
+
+/// The resolved settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrankaConfig {
+    /// host or host:port.
+    pub address: String,
+    /// Real-time requirement.
+    pub realtime: Realtime,
+    /// SCHED_FIFO priority (0: highest).
+    pub rt_priority: i32,
+    /// CPU to pin the control thread to.
+    pub cpu: Option<usize>,
+    /// Torque-rate limiting on.
+    pub limit_rate: bool,
+    /// Low-pass cut-off [Hz].
+    pub cutoff_hz: f64,
+    /// Collision thresholds: joint lower/upper [Nm], Cartesian lower/upper [N, Nm].
+    pub torque_lower: [f64; 7],
+    /// See `torque_lower`.
+    pub torque_upper: [f64; 7],
+    /// See `torque_lower`.
+    pub force_lower: [f64; 6],
+    /// See `torque_lower`.
+    pub force_upper: [f64; 6],
+    /// NE_T_EE translation [m].
+    pub ee_xyz_m: [f64; 3],
+    /// NE_T_EE rotation (roll, pitch, yaw) [rad].
+    pub ee_rpy_rad: [f64; 3],
+    /// Payload mass [kg].
+    pub load_mass_kg: f64,
+    /// Payload centre of mass [m].
+    pub load_com_m: [f64; 3],
+    /// Payload inertia diagonal [kg m^2].
+    pub load_inertia: [f64; 3],
+    /// Move to `start_q` before each trial.
+    pub move_to_start: bool,
+    /// Start configuration [rad].
+    pub start_q: [f64; 7],
+    /// Peak joint speed of the start move [rad/s].
+    pub start_speed_rad_s: f64,
+    /// Model source.
+    pub model: ModelSource,
+}
+
+impl FrankaConfig {
+    /// Reads and checks the settings; the error names the parameter.
+    pub fn from_params(params: &Params) -> Result<Self, String> {
+        let mut p = params.clone();
+        p.fill_defaults(PARAMS);
+        let address = p.text("address").trim().to_string();
+        if address.is_empty() {
+            return Err("address: the franka driver needs the robot's address (host or host:port), e.g. --set driver.params.address=172.16.0.2".into());
+        }
+        if let Some((host, port)) = address.rsplit_once(':') {
+            if host.is_empty() || port.parse::<u16>().is_err() {
+                return Err(format!("address: `{address}` is not host or host:port with a port in 1..65535"));
+            }
+        }
+        let realtime = match p.text("realtime") {
+            "enforce" => Realtime::Enforce,
+            "ignore" => Realtime::Ignore,
+            other => return Err(format!("realtime: `{other}` is neither enforce nor ignore")),
+        };
+        let model = match p.text("model") {
+            "robot" => ModelSource::Robot,
+            "fer" => ModelSource::Fer,
+            other => return Err(format!("model: `{other}` is neither robot nor fer")),
+        };
+        let cpu = p.integer("cpu");
+        let config = Self {
+            address,
+            realtime,
+            rt_priority: p.integer("rt_priority") as i32,
+            cpu: usize::try_from(cpu).ok(),
+            limit_rate: p.flag("limit_rate"),
+            cutoff_hz: p.scalar("cutoff_hz"),
+            torque_lower: p.vector("collision_torque_lower_nm"),
+            torque_upper: p.vector("collision_torque_upper_nm"),
+            force_lower: p.vector("collision_force_lower"),
+            force_upper: p.vector("collision_force_upper"),
+            ee_xyz_m: p.vector("ee_xyz_m"),
+            ee_rpy_rad: p.vector("ee_rpy_rad"),
+            load_mass_kg: p.scalar("load_mass_kg"),
+            load_com_m: p.vector("load_com_m"),
+            load_inertia: p.vector("load_inertia_kg_m2"),
+            move_to_start: p.flag("move_to_start"),
+            start_q: p.vector("start_q"),
+            start_speed_rad_s: p.scalar("start_speed_rad_s"),
+            model,
+        };
+        for i in 0..7 {
+            if config.torque_lower[i] > config.torque_upper[i] {
+                return Err(format!(
+                    "collision_torque_lower_nm[{i}] = {} is above collision_torque_upper_nm[{i}] = {}",
+                    config.torque_lower[i], config.torque_upper[i]
+                ));
+            }
+        }
+        for i in 0..6 {
+            if config.force_lower[i] > config.force_upper[i] {
+                return Err(format!(
+                    "collision_force_lower[{i}] = {} is above collision_force_upper[{i}] = {}",
+                    config.force_lower[i], config.force_upper[i]
+                ));
+            }
+        }
+        Ok(config)
+    }
+
+    /// NE_T_EE as the column-major 4x4 the FCI takes.
+    pub fn ne_t_ee(&self) -> [f64; 16] {
+        let [r, p, y] = self.ee_rpy_rad;
+        let rot = nalgebra::Rotation3::from_euler_angles(r, p, y);
+        let m = rot.matrix();
+        let t = self.ee_xyz_m;
+        let mut out = [0.0; 16];
+        for c in 0..3 {
+            for row in 0..3 {
+                out[c * 4 + row] = m[(row, c)];
+            }
+        }
+        out[12] = t[0];
+        out[13] = t[1];
+        out[14] = t[2];
+        out[15] = 1.0;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tacdiff_core::params::ParamValue;
+
+    fn with(name: &str, v: ParamValue) -> Params {
+        let mut p = Params::defaults(PARAMS);
+        p.set("address", ParamValue::Text("127.0.0.1:1337".into()));
+        p.set(name, v);
+        p
+    }
+
+    #[test]
+    fn address_is_required_and_checked() {
+        let e = FrankaConfig::from_params(&Params::defaults(PARAMS)).expect_err("no address");
+        assert!(e.starts_with("address:"), "{e}");
+        let e = FrankaConfig::from_params(&with("address", ParamValue::Text("host:99999".into())))
+            .expect_err("bad port");
+        assert!(e.contains("host:99999"), "{e}");
+        let c = FrankaConfig::from_params(&with("address", ParamValue::Text("172.16.0.2".into()))).expect("ok");
+        assert_eq!(c.address, "172.16.0.2");
+    }
+
+    #[test]
+    fn bad_choices_name_the_parameter() {
+        let e = FrankaConfig::from_params(&with("realtime", ParamValue::Text("sometimes".into())))
+            .expect_err("bad realtime");
+        assert!(e.starts_with("realtime:"), "{e}");
+        let e = FrankaConfig::from_params(&with("model", ParamValue::Text("ur5".into()))).expect_err("bad model");
+        assert!(e.starts_with("model:"), "{e}");
+        let e = FrankaConfig::from_params(&with("collision_force_lower", ParamValue::Vector(vec![200.0; 6])))
+            .expect_err("lower above upper");
+        assert!(e.contains("collision_force_lower[0]"), "{e}");
+    }
+
+    #[test]
+    fn ee_frame_is_column_major() {
+        let mut c = FrankaConfig::from_params(&with("cpu", ParamValue::Integer(-1))).expect("ok");
+        assert_eq!(c.cpu, None);
+        c.ee_xyz_m = [0.1, 0.2, 0.3];
+        c.ee_rpy_rad = [0.0, 0.0, std::f64::consts::FRAC_PI_2];
+        let m = c.ne_t_ee();
+        // Rz(90 deg): the x axis (first column) becomes +y.
+        assert!((m[0]).abs() < 1e-12 && (m[1] - 1.0).abs() < 1e-12);
+        assert_eq!(&m[12..16], &[0.1, 0.2, 0.3, 1.0]);
+    }
+}
