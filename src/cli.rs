@@ -369,6 +369,11 @@ pub enum SimCommand {
         /// Output file.
         #[arg(short, long, default_value = "scene.xml")]
         out: PathBuf,
+        /// The scene as trial SEED starts it (the hole perturbed, the arm at its start pose),
+        /// for another simulator that cannot re-seed the hole (franka-sim); default: the
+        /// nominal hole.
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Run one trial and draw side views (x-z and y-z, in the hole frame) of its start and end.
     Snapshot {

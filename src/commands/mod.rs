@@ -107,7 +107,7 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),
         Command::Sim { action } => match action {
-            crate::cli::SimCommand::Export { task, out } => sim::export(&task, &out),
+            crate::cli::SimCommand::Export { task, out, seed } => sim::export(&task, &out, seed),
             crate::cli::SimCommand::Snapshot { task, seed, out } => sim::snapshot(&task, seed, &out),
         },
     }

@@ -4,10 +4,10 @@ use super::report;
 use std::path::Path;
 use std::process::ExitCode;
 use tacdiff_core::task::load_task;
-use tacdiff_driver_mujoco::{ObjectSpec, export_scene, side_view_png};
+use tacdiff_driver_mujoco::{ObjectSpec, export_scene, export_scene_seeded, side_view_png};
 
 /// Writes the generated MJCF of a MuJoCo task.
-pub fn export(task: &Path, out: &Path) -> Result<ExitCode, String> {
+pub fn export(task: &Path, out: &Path, seed: Option<u64>) -> Result<ExitCode, String> {
     super::outputs::check_file(out, "-o")?;
     let (mut registry, _) = crate::registry::registry();
     let t = match load_task(task, &[], &mut registry) {
@@ -22,13 +22,25 @@ pub fn export(task: &Path, out: &Path) -> Result<ExitCode, String> {
     }
     let object =
         t.object_file.as_ref().ok_or_else(|| format!("{}: the task names no `object`", task.display()))?;
-    let xml = export_scene(object, &t.hole, &t.driver_params).map_err(|e| e.to_string())?;
+    let (xml, start_q) = match seed {
+        Some(s) => {
+            let (xml, q) =
+                export_scene_seeded(object, &t.hole, &t.driver_params, s).map_err(|e| e.to_string())?;
+            (xml, Some(q))
+        }
+        None => (export_scene(object, &t.hole, &t.driver_params).map_err(|e| e.to_string())?, None),
+    };
     std::fs::write(out, xml).map_err(|e| format!("{}: {e}", out.display()))?;
     println!(
         "wrote {} (load it with MuJoCo: python -m mujoco.viewer --mjcf={})",
         out.display(),
         out.display()
     );
+    if let (Some(s), Some(q)) = (seed, start_q) {
+        // The start configuration of that trial, in the form `--set driver.params.start_q=` takes.
+        let q: Vec<String> = q.iter().map(|v| format!("{v:.9}")).collect();
+        println!("seed {s}: start_q [{}]", q.join(", "));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

@@ -44,6 +44,14 @@ pub const PARAMS: &[ParamSpec] = &[
         "Limit the torque rate to the robot's 1000 Nm/s before sending (libfranka's limit_rate)",
     ),
     ParamSpec::scalar(
+        "torque_rate_nm_s",
+        "Nm/s",
+        1000.0,
+        10.0,
+        1000.0,
+        "Torque-rate limit of the commands (the robot's own is 1000 Nm/s; lower leaves margin for a loaded simulator)",
+    ),
+    ParamSpec::scalar(
         "cutoff_hz",
         "Hz",
         100.0,
@@ -175,6 +183,8 @@ pub struct FrankaConfig {
     pub cpu: Option<usize>,
     /// Torque-rate limiting on.
     pub limit_rate: bool,
+    /// Torque-rate limit [Nm/s].
+    pub torque_rate_nm_s: f64,
     /// Low-pass cut-off [Hz].
     pub cutoff_hz: f64,
     /// Collision thresholds: joint lower/upper [Nm], Cartesian lower/upper [N, Nm].
@@ -236,6 +246,7 @@ impl FrankaConfig {
             rt_priority: p.integer("rt_priority") as i32,
             cpu: usize::try_from(cpu).ok(),
             limit_rate: p.flag("limit_rate"),
+            torque_rate_nm_s: p.scalar("torque_rate_nm_s"),
             cutoff_hz: p.scalar("cutoff_hz"),
             torque_lower: p.vector("collision_torque_lower_nm"),
             torque_upper: p.vector("collision_torque_upper_nm"),
@@ -309,7 +320,8 @@ mod tests {
         let e = FrankaConfig::from_params(&with("address", ParamValue::Text("host:99999".into())))
             .expect_err("bad port");
         assert!(e.contains("host:99999"), "{e}");
-        let c = FrankaConfig::from_params(&with("address", ParamValue::Text("172.16.0.2".into()))).expect("ok");
+        let c =
+            FrankaConfig::from_params(&with("address", ParamValue::Text("172.16.0.2".into()))).expect("ok");
         assert_eq!(c.address, "172.16.0.2");
     }
 
@@ -318,7 +330,8 @@ mod tests {
         let e = FrankaConfig::from_params(&with("realtime", ParamValue::Text("sometimes".into())))
             .expect_err("bad realtime");
         assert!(e.starts_with("realtime:"), "{e}");
-        let e = FrankaConfig::from_params(&with("model", ParamValue::Text("ur5".into()))).expect_err("bad model");
+        let e =
+            FrankaConfig::from_params(&with("model", ParamValue::Text("ur5".into()))).expect_err("bad model");
         assert!(e.starts_with("model:"), "{e}");
         let e = FrankaConfig::from_params(&with("collision_force_lower", ParamValue::Vector(vec![200.0; 6])))
             .expect_err("lower above upper");

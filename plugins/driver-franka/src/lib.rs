@@ -102,7 +102,9 @@ impl FrankaDriver {
                 name: "franka".into(),
                 period_s: 0.001,
                 torque_limit: JointVector::from_column_slice(&TAU_MAX),
-                torque_rate_limit: TAU_RATE_MAX,
+                // The executor's limiter and this driver's agree, so the law's view of what was
+                // sent stays true.
+                torque_rate_limit: config.torque_rate_nm_s.min(TAU_RATE_MAX),
                 adds_gravity: true,
                 simulated: false,
             },
@@ -178,7 +180,9 @@ impl RobotDriver for FrankaDriver {
                 thread::park_timeout(Duration::from_micros(200));
             }
             if since.elapsed() > STATE_TIMEOUT {
-                return Err(DriverError::Fault("communication with the robot lost: no state for 100 ms".into()));
+                return Err(DriverError::Fault(
+                    "communication with the robot lost: no state for 100 ms".into(),
+                ));
             }
         }
         self.seen = ex.state_seq();

@@ -11,8 +11,8 @@
 
 use crate::config::{FrankaConfig, ModelSource, Realtime};
 use franka::{
-    ControllerMode, Frame, FrankaError, JointPositions, Model, RealtimeConfig, Robot, RobotOptions, RobotState,
-    Torques,
+    ControllerMode, Frame, FrankaError, JointPositions, Model, RealtimeConfig, Robot, RobotOptions,
+    RobotState, Torques,
 };
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
@@ -206,7 +206,8 @@ impl Link {
                 let setup = connect_on_this_thread(&cfg);
                 match setup {
                     Ok((robot, model)) => {
-                        let version = format!("{:?} (server version {})", robot.fci_version(), robot.server_version());
+                        let version =
+                            format!("{:?} (server version {})", robot.fci_version(), robot.server_version());
                         let robot = Arc::new(robot);
                         if ready_tx.send(Ok((robot.clone(), version))).is_err() {
                             return;
@@ -283,7 +284,8 @@ impl Drop for Link {
 /// Pins and raises this thread, then connects and configures the robot and loads the model.
 fn connect_on_this_thread(cfg: &FrankaConfig) -> Result<(Robot, Model), String> {
     if let Some(cpu) = cfg.cpu {
-        franka::realtime::pin_current_thread_to_cpu(cpu).map_err(|e| format!("cpu: cannot pin the control thread to CPU {cpu}: {e}"))?;
+        franka::realtime::pin_current_thread_to_cpu(cpu)
+            .map_err(|e| format!("cpu: cannot pin the control thread to CPU {cpu}: {e}"))?;
     }
     let rt = match cfg.realtime {
         Realtime::Enforce => RealtimeConfig::Enforce,
@@ -298,15 +300,21 @@ fn connect_on_this_thread(cfg: &FrankaConfig) -> Result<(Robot, Model), String> 
     robot
         .set_collision_behavior_simple(cfg.torque_lower, cfg.torque_upper, cfg.force_lower, cfg.force_upper)
         .map_err(|e| format!("the robot refused the collision thresholds: {e}"))?;
-    robot.set_ee(cfg.ne_t_ee()).map_err(|e| format!("the robot refused the end-effector frame (ee_xyz_m, ee_rpy_rad): {e}"))?;
+    robot
+        .set_ee(cfg.ne_t_ee())
+        .map_err(|e| format!("the robot refused the end-effector frame (ee_xyz_m, ee_rpy_rad): {e}"))?;
     if cfg.load_mass_kg > 0.0 {
         let [ix, iy, iz] = cfg.load_inertia;
         robot
             .set_load(cfg.load_mass_kg, cfg.load_com_m, [ix, 0.0, 0.0, 0.0, iy, 0.0, 0.0, 0.0, iz])
-            .map_err(|e| format!("the robot refused the payload (load_mass_kg, load_com_m, load_inertia_kg_m2): {e}"))?;
+            .map_err(|e| {
+                format!("the robot refused the payload (load_mass_kg, load_com_m, load_inertia_kg_m2): {e}")
+            })?;
     }
     let model = match cfg.model {
-        ModelSource::Robot => robot.load_model().map_err(|e| format!("cannot load the robot's model: {e}"))?,
+        ModelSource::Robot => {
+            robot.load_model().map_err(|e| format!("cannot load the robot's model: {e}"))?
+        }
         ModelSource::Fer => Model::native_fer(),
     };
     Ok((robot, model))
@@ -325,16 +333,36 @@ fn serve(robot: &Robot, model: &Model, cfg: &FrankaConfig, ex: &Exchange, reques
                 ex.missed.store(0, Ordering::Relaxed);
                 ex.min_rate.store(1f64.to_bits(), Ordering::Relaxed);
                 if cfg.move_to_start
-                    && let Err(e) = move_to(robot, &cfg.start_q, cfg.start_speed_rad_s)
+                    && let Err(e) = move_to_with_retry(robot, cfg)
                 {
                     let _ = reply.send(Err(format!("the move to start_q failed: {e}")));
                     continue;
+                }
+                if cfg.move_to_start {
+                    settle(robot);
                 }
                 let end = torque_loop(robot, model, cfg, ex, &executor, &reply);
                 ex.set_end(end);
                 executor.unpark();
             }
         }
+    }
+}
+
+/// The start move; after a reflex (a few lost packets on a loaded host make the robot see an
+/// acceleration step in the set-points) it recovers and tries once more from where the arm
+/// stopped. There is no contact in this move, so a second try is safe.
+fn move_to_with_retry(robot: &Robot, cfg: &FrankaConfig) -> Result<(), FrankaError> {
+    match move_to(robot, &cfg.start_q, cfg.start_speed_rad_s) {
+        Err(FrankaError::Control(c)) => {
+            tracing::warn!(
+                "franka: the move to start_q was aborted ({}); recovering and retrying once",
+                c.message
+            );
+            robot.automatic_error_recovery()?;
+            move_to(robot, &cfg.start_q, cfg.start_speed_rad_s)
+        }
+        other => other,
     }
 }
 
@@ -367,6 +395,20 @@ fn move_to(robot: &Robot, goal: &[f64; 7], speed: f64) -> Result<(), FrankaError
         true,
         franka::DEFAULT_CUTOFF_FREQUENCY,
     )
+}
+
+/// Waits (at most 2 s) until the arm is still after the start move: the robot's joint
+/// controller converges behind the last set-point, and a trial that starts while the arm still
+/// drifts begins with a damping torque step.
+fn settle(robot: &Robot) {
+    let since = Instant::now();
+    while since.elapsed() < Duration::from_secs(2) {
+        match robot.read_once() {
+            Ok(s) if s.dq.iter().all(|v| v.abs() < 0.005) => return,
+            Ok(_) => {}
+            Err(_) => return,
+        }
+    }
 }
 
 /// The trial's 1 kHz loop. Returns why the motion ended (`None`: the executor finished it).
@@ -403,7 +445,8 @@ fn torque_loop(
         last_time_ms = Some(now_ms);
         ex.ticks.fetch_add(1, Ordering::Relaxed);
         let rate = state.control_command_success_rate;
-        if ex.ticks.load(Ordering::Relaxed) > 1 && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed)) {
+        if ex.ticks.load(Ordering::Relaxed) > 1 && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed))
+        {
             ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
         }
         publish(ex, model, &state);
@@ -445,6 +488,9 @@ fn torque_loop(
         if tau.iter().any(|v| !v.is_finite()) {
             return Some(LinkEnd::Link("non-finite torque command refused before sending".into()));
         }
+        // Rate limiting against both what this client sent last (so consecutive commands never
+        // differ by more than rate x 1 ms) and what the robot reports it applied (tau_J_d, as
+        // libfranka's limitRate does, so a command that arrived late is not stepped over).
         let reference = last_sent.unwrap_or(state.tau_J_d);
         if cfg.cutoff_hz < franka::MAX_CUTOFF_FREQUENCY {
             for i in 0..7 {
@@ -454,9 +500,10 @@ fn torque_loop(
             }
         }
         if cfg.limit_rate {
-            match franka::rate_limiting::limit_rate_torques(&franka::rate_limiting::MAX_TORQUE_RATE, &tau, &reference) {
-                Ok(t) => tau = t,
-                Err(e) => return Some(classify(&e)),
+            let step = cfg.torque_rate_nm_s * 0.001;
+            for i in 0..7 {
+                tau[i] = tau[i].clamp(reference[i] - step, reference[i] + step);
+                tau[i] = tau[i].clamp(state.tau_J_d[i] - step, state.tau_J_d[i] + step);
             }
         }
         if let Err(e) = ctl.write_once(&Torques::new(tau)) {
@@ -479,7 +526,14 @@ fn publish(ex: &Exchange, model: &Model, state: &RobotState) {
     ex.put(slot::FEXT, &state.K_F_ext_hat_K);
     ex.put(slot::MASS, &model.mass(state));
     ex.put(slot::CORIOLIS, &model.coriolis(state));
-    ex.put(slot::GRAVITY, &model.gravity(state));
+    // O_ddP_O is the gravity vector the robot reports (libfranka: hard-coded [0, 0, -9.81] on
+    // hardware); franka-sim sends zeros, which would zero g(q): fall back to Earth's.
+    let g = if state.O_ddP_O.iter().all(|v| *v == 0.0) {
+        franka::model::DEFAULT_GRAVITY_EARTH
+    } else {
+        state.O_ddP_O
+    };
+    ex.put(slot::GRAVITY, &model.gravity_q(&state.q, state.m_total, &state.F_x_Ctotal, &g));
     ex.put(slot::JAC, &model.zero_jacobian(Frame::EndEffector, state));
     ex.put(slot::JBODY, &model.body_jacobian(Frame::EndEffector, state));
 }

@@ -110,6 +110,29 @@ pub fn export_scene(object_file: &Path, hole: &Pose, params: &Params) -> Result<
     export_scene_for(&object, hole, params)
 }
 
+/// A task's scene as trial `seed` of this driver starts it: the hole at that trial's perturbed
+/// pose and the arm (keyframe `start`) at that trial's start configuration. For running the
+/// same trials on another simulator that loads MJCF (franka-sim), which cannot re-seed the hole
+/// itself. Returns the MJCF and the start configuration [rad].
+pub fn export_scene_seeded(
+    object_file: &Path,
+    hole: &Pose,
+    params: &Params,
+    seed: u64,
+) -> Result<(String, [f64; 7]), SceneError> {
+    use tacdiff_core::robot::{RobotModel, RobotState};
+    let object = ObjectSpec::from_file(object_file)?;
+    let config = DriverConfig::from_params(params);
+    let mut d = MujocoDriver::new(object.clone(), *hole, config)?;
+    let setup = d.start_trial(seed)?;
+    let true_hole = setup.true_hole.unwrap_or(*hole);
+    let (mut state, mut model) = (RobotState::default(), RobotModel::default());
+    d.read(&mut state, &mut model)?;
+    let mut qa = [0.0; 7];
+    qa.copy_from_slice(state.q.as_slice());
+    Ok((scene::scene_xml(&object, &true_hole, Some(&qa)), qa))
+}
+
 /// [`export_scene`] for an already loaded object.
 pub fn export_scene_for(object: &ObjectSpec, hole: &Pose, params: &Params) -> Result<String, SceneError> {
     let config = DriverConfig::from_params(params);
