@@ -1,9 +1,10 @@
 //! The driver's task-file parameters and what they resolve to.
 
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 use tacdiff_core::params::{ParamSpec, Params};
 
 /// The FER/Panda ready pose [rad] (also a valid FR3 pose).
-pub const READY_Q: [f64; 7] = [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398];
+pub const READY_Q: [f64; 7] = [0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4];
 
 /// libfranka's example lower collision thresholds (contact is flagged above them) [Nm].
 const TORQUE_LOWER: [f64; 7] = [20.0, 20.0, 18.0, 18.0, 16.0, 14.0, 12.0];
@@ -224,10 +225,10 @@ impl FrankaConfig {
         if address.is_empty() {
             return Err("address: the franka driver needs the robot's address (host or host:port), e.g. --set driver.params.address=172.16.0.2".into());
         }
-        if let Some((host, port)) = address.rsplit_once(':') {
-            if host.is_empty() || port.parse::<u16>().is_err() {
-                return Err(format!("address: `{address}` is not host or host:port with a port in 1..65535"));
-            }
+        if let Some((host, port)) = address.rsplit_once(':')
+            && (host.is_empty() || port.parse::<u16>().map_or(true, |p| p == 0))
+        {
+            return Err(format!("address: `{address}` is not host or host:port with a port in 1..65535"));
         }
         let realtime = match p.text("realtime") {
             "enforce" => Realtime::Enforce,
