@@ -192,6 +192,19 @@ fn a_driver_error_mid_task_ends_the_trial_with_the_driver_s_reason() {
 }
 
 #[test]
+fn a_robot_reflex_ends_the_trial_as_a_fault_naming_the_robot_s_reason() {
+    let t = trial("robot-reflex", EXPERT_TASK, &["faults=[{kind: robot_reflex, at_s: 1.2}]"]);
+    assert_eq!(t.kind(), "fault", "{}", t.text());
+    assert_eq!(t.detail()["fault"], "robot", "{}", t.text());
+    assert!(
+        t.text().contains("robot stopped the motion") && t.text().contains("cartesian_reflex"),
+        "{}",
+        t.text()
+    );
+    assert_eq!(t.ticks(), 1200);
+}
+
+#[test]
 fn a_feed_forward_beyond_its_limit_stops_whoever_produced_it() {
     // The policy's push (10 N) against a tightened z limit: the filter's output trips it.
     let t = trial("ff-limit", POLICY_TASK, &["safety.feed_forward=[60, 60, 5, 15, 15, 15]"]);

@@ -36,6 +36,9 @@ pub enum FaultKind {
     FtSpike,
     /// The driver reports an error when the next command is sent.
     DriverError,
+    /// The robot ends the motion with a reflex when the next command is sent (what a real
+    /// robot's driver reports as `DriverError::Robot`).
+    RobotReflex,
     /// The filter returns NaN.
     FilterNan,
 }
@@ -162,6 +165,12 @@ impl RobotDriver for FaultyDriver {
         if active(&self.faults, FaultKind::DriverError, now, self.clock.period_s).is_some() {
             // What a robot link says when it drops: the executor must cope with the error.
             return Err(DriverError::Fault("communication with the robot lost".into()));
+        }
+        if active(&self.faults, FaultKind::RobotReflex, now, self.clock.period_s).is_some() {
+            // The robot's own stop, named as libfranka names a reflex.
+            return Err(DriverError::Robot(
+                "libfranka: Move command aborted: motion aborted by reflex! [\"cartesian_reflex\"] (injected)".into(),
+            ));
         }
         self.inner.write(tau)?;
         self.clock.ticks.fetch_add(1, Ordering::Relaxed);

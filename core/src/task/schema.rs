@@ -133,7 +133,7 @@ pub const TASK_SCHEMA: &[SchemaRow] = &[
         "faults",
         "list of {kind, at_s, duration_s, wrench, factor}",
         "[]",
-        "fault injection for testing: policy_nan, policy_stall, policy_slow, ft_spike, driver_error, filter_nan",
+        "fault injection for testing: policy_nan, policy_stall, policy_slow, ft_spike, driver_error, robot_reflex, filter_nan",
     ),
 ];
 
