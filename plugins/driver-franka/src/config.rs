@@ -147,6 +147,19 @@ pub const PARAMS: &[ParamSpec] = &[
         "Peak joint speed of the move to start_q",
     ),
     ParamSpec::text(
+        "external_wrench",
+        Some("robot"),
+        "robot: the robot's estimate K_F_ext_hat_K; observer: this driver's momentum observer on the model and the commanded torques (for servers that publish none, such as franka-sim)",
+    ),
+    ParamSpec::scalar(
+        "observer_gain",
+        "1/s",
+        50.0,
+        1.0,
+        500.0,
+        "The observer's gain K_O: its estimate follows the external torque with time constant 1 / K_O",
+    ),
+    ParamSpec::text(
         "model",
         Some("robot"),
         "Dynamic model: robot (the URDF the robot serves; an FER's built-in model on FCI v5) or fer (franka-rs's built-in FER/Panda model)",
@@ -214,6 +227,8 @@ pub struct FrankaConfig {
     pub start_speed_rad_s: f64,
     /// Model source.
     pub model: ModelSource,
+    /// The momentum observer's gain [1/s] when it replaces the robot's wrench estimate.
+    pub observer_gain: Option<f64>,
 }
 
 impl FrankaConfig {
@@ -240,6 +255,11 @@ impl FrankaConfig {
             "fer" => ModelSource::Fer,
             other => return Err(format!("model: `{other}` is neither robot nor fer")),
         };
+        let observer_gain = match p.text("external_wrench") {
+            "robot" => None,
+            "observer" => Some(p.scalar("observer_gain")),
+            other => return Err(format!("external_wrench: `{other}` is neither robot nor observer")),
+        };
         let cpu = p.integer("cpu");
         let config = Self {
             address,
@@ -262,6 +282,7 @@ impl FrankaConfig {
             start_q: p.vector("start_q"),
             start_speed_rad_s: p.scalar("start_speed_rad_s"),
             model,
+            observer_gain,
         };
         for i in 0..7 {
             if config.torque_lower[i] > config.torque_upper[i] {

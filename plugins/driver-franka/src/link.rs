@@ -430,6 +430,8 @@ fn torque_loop(
     ex.ended.store(false, Ordering::Release);
     let _ = reply.send(Ok(()));
     let mut last_sent: Option<[f64; 7]> = None;
+    let mut prev_ms: Option<u64> = None;
+    let mut observer = cfg.observer_gain.map(Observer::new);
     let mut last_time_ms: Option<u64> = None;
     loop {
         let (state, _) = match ctl.read_once() {
@@ -449,7 +451,10 @@ fn torque_loop(
         {
             ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
         }
-        publish(ex, model, &state);
+        let dt_s = last_time_ms.zip(prev_ms).map_or(0.001, |(now, prev)| (now - prev) as f64 * 1e-3);
+        prev_ms = last_time_ms;
+        let applied = last_sent.unwrap_or(state.tau_J_d);
+        publish(ex, model, &state, observer.as_mut().map(|o| (o, &applied, dt_s)));
         let seq = ex.state_seq.load(Ordering::Relaxed) + 1;
         ex.state_seq.store(seq, Ordering::Release);
         executor.unpark();
@@ -513,8 +518,59 @@ fn torque_loop(
     }
 }
 
+/// A generalised-momentum observer of the external joint torques (De Luca et al.):
+/// r = K_O (M(q) dq - p0 - sum (tau_applied + r) dt), tau_ext ~ r with first-order lag 1 / K_O,
+/// mapped to the TCP by the damped pseudo-inverse of J^T. For servers that publish no external
+/// wrench estimate (franka-sim sends zeros). The robot's own gravity compensation cancels g;
+/// the C(q, dq)^T dq term is left out (quadratic in dq: below 0.1 Nm at insertion speeds).
+pub(crate) struct Observer {
+    gain: f64,
+    p0: Option<nalgebra::SVector<f64, 7>>,
+    integral: nalgebra::SVector<f64, 7>,
+    r: nalgebra::SVector<f64, 7>,
+}
+
+impl Observer {
+    pub(crate) fn new(gain: f64) -> Self {
+        Self { gain, p0: None, integral: nalgebra::SVector::zeros(), r: nalgebra::SVector::zeros() }
+    }
+
+    /// One step: `mass` column-major, `applied` the torques commanded over the last `dt_s`.
+    /// Returns the external wrench on the TCP in the TCP frame [N, Nm].
+    fn step(
+        &mut self,
+        mass: &[f64; 49],
+        dq: &[f64; 7],
+        applied: &[f64; 7],
+        dt_s: f64,
+        jac: &[f64; 42],
+        pose: &[f64; 16],
+    ) -> [f64; 6] {
+        let m = nalgebra::SMatrix::<f64, 7, 7>::from_column_slice(mass);
+        let p = m * nalgebra::SVector::<f64, 7>::from_column_slice(dq);
+        let p0 = *self.p0.get_or_insert(p);
+        self.integral += (nalgebra::SVector::<f64, 7>::from_column_slice(applied) + self.r) * dt_s;
+        self.r = (p - p0 - self.integral) * self.gain;
+        let j = nalgebra::SMatrix::<f64, 6, 7>::from_column_slice(jac);
+        let jjt = j * j.transpose() + nalgebra::SMatrix::<f64, 6, 6>::identity() * 1e-6;
+        let w = jjt.try_inverse().map_or(nalgebra::SVector::<f64, 6>::zeros(), |inv| inv * (j * self.r));
+        // Base frame to the TCP frame: R^T, with R the pose's rotation (column-major 4x4).
+        let r = nalgebra::Matrix3::new(
+            pose[0], pose[4], pose[8], pose[1], pose[5], pose[9], pose[2], pose[6], pose[10],
+        );
+        let f = r.transpose() * w.fixed_rows::<3>(0);
+        let t = r.transpose() * w.fixed_rows::<3>(3);
+        [f.x, f.y, f.z, t.x, t.y, t.z]
+    }
+}
+
 /// Writes one state and its model into the slots (fixed-size arrays: no allocation).
-fn publish(ex: &Exchange, model: &Model, state: &RobotState) {
+fn publish(
+    ex: &Exchange,
+    model: &Model,
+    state: &RobotState,
+    observer: Option<(&mut Observer, &[f64; 7], f64)>,
+) {
     ex.put(slot::TIME, &[state.time.as_secs_f64()]);
     ex.put(slot::Q, &state.q);
     ex.put(slot::DQ, &state.dq);
@@ -522,9 +578,10 @@ fn publish(ex: &Exchange, model: &Model, state: &RobotState) {
     // The pose from the model's forward kinematics rather than O_T_EE: on a robot the two
     // agree, and the model's is the frame its Jacobians describe; franka-sim publishes O_T_EE
     // at link 7 instead of the flange, 0.107 m short.
-    ex.put(slot::POSE, &model.pose(Frame::EndEffector, state));
-    ex.put(slot::FEXT, &state.K_F_ext_hat_K);
-    ex.put(slot::MASS, &model.mass(state));
+    let pose = model.pose(Frame::EndEffector, state);
+    ex.put(slot::POSE, &pose);
+    let mass = model.mass(state);
+    ex.put(slot::MASS, &mass);
     ex.put(slot::CORIOLIS, &model.coriolis(state));
     // O_ddP_O is the gravity vector the robot reports (libfranka: hard-coded [0, 0, -9.81] on
     // hardware); franka-sim sends zeros, which would zero g(q): fall back to Earth's.
@@ -534,8 +591,13 @@ fn publish(ex: &Exchange, model: &Model, state: &RobotState) {
         state.O_ddP_O
     };
     ex.put(slot::GRAVITY, &model.gravity_q(&state.q, state.m_total, &state.F_x_Ctotal, &g));
-    ex.put(slot::JAC, &model.zero_jacobian(Frame::EndEffector, state));
+    let jac = model.zero_jacobian(Frame::EndEffector, state);
+    ex.put(slot::JAC, &jac);
     ex.put(slot::JBODY, &model.body_jacobian(Frame::EndEffector, state));
+    match observer {
+        Some((o, applied, dt_s)) => ex.put(slot::FEXT, &o.step(&mass, &state.dq, applied, dt_s, &jac, &pose)),
+        None => ex.put(slot::FEXT, &state.K_F_ext_hat_K),
+    }
 }
 
 /// The robot's own stops (reflexes, limits, a preempting stop) against link failures.
@@ -544,5 +606,40 @@ fn classify(e: &FrankaError) -> LinkEnd {
         FrankaError::Control(c) => LinkEnd::Robot(c.message.clone()),
         FrankaError::Command(m) => LinkEnd::Robot(m.clone()),
         other => LinkEnd::Link(other.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_observer_recovers_a_held_external_torque() {
+        // An arm held still against an external torque: the commanded torque balances it, so the
+        // observer must converge to its negative, with time constant 1 / K_O.
+        let mut mass = [0.0; 49];
+        for i in 0..7 {
+            mass[i * 8] = 1.0;
+        }
+        let mut jac = [0.0; 42];
+        for i in 0..6 {
+            jac[i * 6 + i] = 1.0;
+        }
+        let mut pose = [0.0; 16];
+        for i in 0..4 {
+            pose[i * 5] = 1.0;
+        }
+        let applied = [2.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0];
+        let mut o = Observer::new(50.0);
+        let mut w = [0.0; 6];
+        for k in 0..1000 {
+            w = o.step(&mass, &[0.0; 7], &applied, 0.001, &jac, &pose);
+            if k == 19 {
+                // One time constant (20 ms): 1 - 1/e of the way, within the discretisation.
+                assert!((w[0] + 2.0 * (1.0 - (-1.0f64).exp())).abs() < 0.05, "{w:?}");
+            }
+        }
+        assert!((w[0] + 2.0).abs() < 1e-5 && (w[2] - 1.0).abs() < 1e-5, "{w:?}");
+        assert!(w[1].abs() < 1e-9 && w[3..].iter().all(|v| v.abs() < 1e-9), "{w:?}");
     }
 }
