@@ -180,6 +180,48 @@ fn sim_export_writes_mjcf() {
 }
 
 #[test]
+fn sim_export_seed_writes_that_trials_hole_and_start() {
+    // franka-sim cannot re-seed its hole: `--seed` writes the scene trial SEED starts from.
+    let dir = std::env::temp_dir();
+    let nominal = dir.join(format!("tacdiff-scene-nominal-{}.xml", std::process::id()));
+    let seeded = dir.join(format!("tacdiff-scene-seeded-{}.xml", std::process::id()));
+    let r =
+        tacdiff(&["sim", "export", "trees/tasks/cuboid-expert.yaml", "-o", &nominal.display().to_string()]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let r = tacdiff(&[
+        "sim",
+        "export",
+        "trees/tasks/cuboid-expert.yaml",
+        "--seed",
+        "100000",
+        "-o",
+        &seeded.display().to_string(),
+    ]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let stdout = text(&r.stdout);
+    let q = stdout.split("start_q [").nth(1).and_then(|s| s.split(']').next()).expect("start_q printed");
+    let q: Vec<f64> = q.split(',').map(|v| v.trim().parse().expect("a number")).collect();
+    assert_eq!(q.len(), 7);
+    let hole = |xml: &str| {
+        xml.split("<body name=\"hole\"")
+            .nth(1)
+            .unwrap_or_default()
+            .split('>')
+            .next()
+            .unwrap_or_default()
+            .to_string()
+    };
+    let (a, b) = (
+        std::fs::read_to_string(&nominal).expect("written"),
+        std::fs::read_to_string(&seeded).expect("written"),
+    );
+    assert!(b.contains("joint1") && b.contains("joint7"), "franka-sim looks for joint1..joint7");
+    assert_ne!(hole(&a), hole(&b), "the seed perturbs the hole");
+    let _ = std::fs::remove_file(nominal);
+    let _ = std::fs::remove_file(seeded);
+}
+
+#[test]
 fn model_eval_refuses_bad_input_cleanly() {
     let obs3 = "1,2,3";
     let out = tacdiff(&["model", "eval", "no-such-model.safetensors", "--obs", obs3]);

@@ -194,6 +194,10 @@ fn cuboid_expert_against_franka_sim() {
             .args(["--set", &format!("driver.params.ee_xyz_m=[0, 0, {tip}]")])
             .args(["--set", "driver.params.ee_rpy_rad=[0, 0, -0.7853981633974483]"])
             .args(["--set", "driver.params.torque_rate_nm_s=400"])
+            // franka-sim publishes no external wrench: the driver's momentum observer stands in.
+            .args(["--set", "driver.params.external_wrench=observer"])
+            // The 100 Hz low-pass adds lag to a loop franka-sim already delays by a tick.
+            .args(["--set", "driver.params.cutoff_hz=1000"])
             .output()
             .expect("tacdiff runs");
         let stdout = String::from_utf8_lossy(&out.stdout).to_string();

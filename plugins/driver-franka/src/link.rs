@@ -66,7 +66,8 @@ pub struct LinkStats {
     /// this client, counted from the gaps in the robot's own clock. Each is a command the robot
     /// did not get in time; libfranka's most reported failure is the reflex these cause.
     pub missed_ticks: u64,
-    /// The lowest `control_command_success_rate` the robot reported (1: every command arrived).
+    /// The lowest `control_command_success_rate` the robot reported after the motion's first
+    /// 100 ticks (1: every command arrived).
     pub min_success_rate: f64,
 }
 
@@ -447,7 +448,10 @@ fn torque_loop(
         last_time_ms = Some(now_ms);
         ex.ticks.fetch_add(1, Ordering::Relaxed);
         let rate = state.control_command_success_rate;
-        if ex.ticks.load(Ordering::Relaxed) > 1 && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed))
+        // The robot's rate is over its last 100 commands; before 100 ticks of this motion it
+        // still counts cycles from before the motion started (franka-sim reports 0 there).
+        if ex.ticks.load(Ordering::Relaxed) > 100
+            && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed))
         {
             ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
         }
