@@ -258,6 +258,12 @@ pub enum Command {
         #[arg(long)]
         dot: bool,
     },
+    /// A real Franka: clear a reflex with automatic error recovery.
+    Robot {
+        /// What to do.
+        #[command(subcommand)]
+        action: RobotCommand,
+    },
     /// The simulated scene (MuJoCo): export it, or draw a trial.
     Sim {
         /// What to do.
@@ -355,6 +361,20 @@ pub enum ExperimentCommand {
         /// Delete what DIR holds first.
         #[arg(long)]
         restart: bool,
+    },
+}
+
+/// `tacdiff robot` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Automatic error recovery after a reflex (libfranka's automaticErrorRecovery): the robot
+    /// can take a new motion afterwards. Some errors need recovery from Desk instead.
+    ///
+    ///   tacdiff robot recover --address 172.16.0.2
+    Recover {
+        /// The robot's FCI address: host or host:port.
+        #[arg(long)]
+        address: String,
     },
 }
 

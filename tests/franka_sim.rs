@@ -339,6 +339,21 @@ fn a_reflex_ends_the_trial_with_its_reason_and_recovery_clears_it() {
     assert!(matches!(err, DriverError::Robot(_)), "{err:?}");
     assert!(err.to_string().contains("controller_torque_discontinuity"), "{err}");
     d.recover().expect("automatic error recovery");
+    d.start_trial(1).expect("a trial starts after recovery on the same connection");
+    let (err, ticks) = run_until_error(&mut d, Duration::from_millis(200), |_| {});
+    d.finish_trial();
+    assert!(err.is_none(), "{err:?}");
+    assert!(ticks > 50, "{ticks}");
+    // Recovery through the CLI, as an operator would run it; the FCI takes one client at a
+    // time, so the trial's connection closes first.
+    drop(d);
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(["robot", "recover", "--address", &format!("127.0.0.1:{}", srv.1)])
+        .output()
+        .expect("tacdiff runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("automatic error recovery done"));
+    let mut d = driver(srv.1, &[]);
     d.start_trial(1).expect("a trial starts after recovery");
     let (err, ticks) = run_until_error(&mut d, Duration::from_millis(200), |_| {});
     d.finish_trial();

@@ -9,6 +9,7 @@ mod optimize;
 mod outputs;
 mod plugins;
 mod reference;
+mod robot;
 mod run;
 mod sim;
 mod train;
@@ -106,6 +107,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Plugins { json, load } => plugins::run(json, &load),
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),
+        Command::Robot { action } => match action {
+            crate::cli::RobotCommand::Recover { address } => robot::recover(&address),
+        },
         Command::Sim { action } => match action {
             crate::cli::SimCommand::Export { task, out, seed } => sim::export(&task, &out, seed),
             crate::cli::SimCommand::Snapshot { task, seed, out } => sim::snapshot(&task, seed, &out),

@@ -79,6 +79,19 @@ impl StopHandle {
     }
 }
 
+/// Automatic error recovery outside any trial (`tacdiff robot recover`): connects without
+/// configuring anything (a robot in a reflex may refuse setters) and clears the reflex. Returns
+/// the negotiated FCI version.
+pub fn recover(address: &str) -> Result<String, DriverError> {
+    let robot =
+        franka::Robot::with_options(address, franka::RobotOptions::new(franka::RealtimeConfig::Ignore))
+            .map_err(|e| DriverError::Setup(format!("cannot connect to the robot at {address}: {e}")))?;
+    robot
+        .automatic_error_recovery()
+        .map_err(|e| DriverError::Fault(format!("automatic error recovery failed: {e}")))?;
+    Ok(format!("{:?}", robot.fci_version()))
+}
+
 /// A connected Franka.
 pub struct FrankaDriver {
     info: DriverInfo,
