@@ -372,3 +372,42 @@ mod tests {
         assert_eq!(&m[12..16], &[0.1, 0.2, 0.3, 1.0]);
     }
 }
+
+#[cfg(test)]
+mod kinematics {
+    use super::*;
+
+    /// franka-rs's FER model puts the flange where the Panda's published modified-DH table
+    /// (the chain the project's MuJoCo scene is built from) does: (0.30689, 0, 0.59028) at the
+    /// ready pose, z pointing down; and with the cuboid scene's NE_T_EE (the hand's -pi/4 and
+    /// the peg tip 0.1484 m out) the TCP at the start configuration of `tacdiff sim export
+    /// --seed 100000` is the scene's start pose, (0.5, 0, 0.12): the DH chain evaluated by hand.
+    #[test]
+    fn the_fer_model_matches_the_dh_chain_of_the_scene() {
+        let m = franka::Model::native_fer();
+        let mut id = [0.0; 16];
+        for i in 0..4 {
+            id[i * 5] = 1.0;
+        }
+        let p = m.pose_q(franka::Frame::Flange, &READY_Q, &id, &id);
+        let expected = [0.306_891, 0.0, 0.590_282];
+        for i in 0..3 {
+            assert!((p[12 + i] - expected[i]).abs() < 1e-5, "flange at {:?}", &p[12..15]);
+        }
+        assert!((p[10] + 1.0).abs() < 1e-6, "flange z points down: {}", p[10]);
+        let mut c = FrankaConfig::from_params(&{
+            let mut p = Params::defaults(PARAMS);
+            p.set("address", tacdiff_core::params::ParamValue::Text("127.0.0.1".into()));
+            p
+        })
+        .expect("config");
+        c.ee_xyz_m = [0.0, 0.0, 0.1484];
+        c.ee_rpy_rad = [0.0, 0.0, -FRAC_PI_4];
+        let start = [0.0, 0.117_973_327, 0.0, -2.393_671_197, 0.0, 2.511_644_524, 0.785_398_163];
+        let tcp = m.pose_q(franka::Frame::EndEffector, &start, &c.ne_t_ee(), &id);
+        let expected = [0.5, 0.0, 0.12];
+        for i in 0..3 {
+            assert!((tcp[12 + i] - expected[i]).abs() < 1e-5, "TCP at {:?}", &tcp[12..15]);
+        }
+    }
+}
