@@ -403,7 +403,7 @@ mod kinematics {
         .expect("config");
         c.ee_xyz_m = [0.0, 0.0, 0.1484];
         c.ee_rpy_rad = [0.0, 0.0, -FRAC_PI_4];
-        let start = [0.0, 0.117_973_327, 0.0, -2.393_671_197, 0.0, 2.511_644_524, 0.785_398_163];
+        let start = [0.0, 0.117_973_327, 0.0, -2.393_671_197, 0.0, 2.511_644_524, FRAC_PI_4];
         let tcp = m.pose_q(franka::Frame::EndEffector, &start, &c.ne_t_ee(), &id);
         let expected = [0.5, 0.0, 0.12];
         for i in 0..3 {
