@@ -258,6 +258,12 @@ pub enum Command {
         #[arg(long)]
         dot: bool,
     },
+    /// A real Franka: clear a reflex with automatic error recovery.
+    Robot {
+        /// What to do.
+        #[command(subcommand)]
+        action: RobotCommand,
+    },
     /// The simulated scene (MuJoCo): export it, or draw a trial.
     Sim {
         /// What to do.
@@ -377,6 +383,20 @@ pub enum ExperimentCommand {
     },
 }
 
+/// `tacdiff robot` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Automatic error recovery after a reflex (libfranka's automaticErrorRecovery): the robot
+    /// can take a new motion afterwards. Some errors need recovery from Desk instead.
+    ///
+    ///   tacdiff robot recover --address 172.16.0.2
+    Recover {
+        /// The robot's FCI address: host or host:port.
+        #[arg(long)]
+        address: String,
+    },
+}
+
 /// `tacdiff sim` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum SimCommand {
@@ -388,6 +408,11 @@ pub enum SimCommand {
         /// Output file.
         #[arg(short, long, default_value = "scene.xml")]
         out: PathBuf,
+        /// The scene as trial SEED starts it (the hole perturbed, the arm at its start pose),
+        /// for another simulator that cannot re-seed the hole (franka-sim); default: the
+        /// nominal hole.
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Run one trial and draw side views (x-z and y-z, in the hole frame) of its start and end.
     Snapshot {
