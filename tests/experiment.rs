@@ -134,7 +134,7 @@ fn the_smoke_grid_writes_the_report_the_results_and_the_plots() {
         "{}",
         &trial[..trial.len().min(200)]
     );
-    // Every row says why it ended and where (the shipped DF1 ends on a safety stop).
+    // Every row says why it ended and where.
     for l in csv.lines().skip(1) {
         let named = l.contains("success in ")
             || l.contains("time limit ")

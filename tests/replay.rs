@@ -54,6 +54,23 @@ fn seeds() -> u64 {
     std::env::var("TACDIFF_REPLAY_SEEDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5)
 }
 
+/// The analysis of doc/imitation.md (`doc/examples/fit_equivalent_action.py`) runs on a
+/// collected dataset and prints a fit per input set (skipped without the project's venv).
+fn fit_runs_on(demos: &Path) {
+    let python = root().join(".runtime/py/venv/bin/python");
+    if !python.is_file() {
+        eprintln!("skipping the a_eq fit: {} not found (run .ci/setup)", python.display());
+        return;
+    }
+    let script = root().join("doc/examples/fit_equivalent_action.py");
+    let out = std::process::Command::new(&python).arg(&script).arg(demos).args(["3", "1"]).output().expect("python");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}\n{}", text, String::from_utf8_lossy(&out.stderr));
+    for set in ["paper's 36: R^2", "no f_in + pose: R^2", "no f_in + pose + time/phase: R^2"] {
+        assert!(text.contains(set), "no `{set}` in:\n{text}");
+    }
+}
+
 /// A trace's TCP positions [m] and primitive labels, by tick.
 fn trace(path: &Path) -> (Vec<[f64; 3]>, Vec<String>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -154,6 +171,7 @@ fn the_equivalent_action_replays_the_expert_and_the_feed_forward_does_not() {
     assert_eq!(info["tacdiff_equivalent"]["primitive"], "policy_insert");
     let k: Vec<f64> = serde_json::from_value(info["tacdiff_equivalent"]["stiffness"].clone()).expect("K");
     assert_eq!(k, vec![500.0, 500.0, 800.0, 100.0, 100.0, 100.0]);
+    fit_runs_on(&demos);
 
     let expert = run_json(&PathBuf::from(&expert_task), n, &dir.join("expert"));
     let eq = run_json(&replay_task(&dir, &tree, &demos, "equivalent"), n, &dir.join("eq"));

@@ -87,13 +87,23 @@ fn check_model(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics>
             let cfg = tacdiff_diffusion_model::check_model_file(path)
                 .map_err(|e| at(format!("model {}: {e}", path.display())))?;
             // What the native backend refuses when it is built.
-            if policy.backend == "native" && (cfg.input_width() != 36 || cfg.obs_dim != 18) {
+            let fed = if cfg.has_extra_inputs() { cfg.layout_obs_dim() } else { 18 };
+            if policy.backend == "native" && (cfg.n_obs != 2 || cfg.obs_dim != fed) {
                 return Err(at(format!(
-                    "model {}: input width {} ({} x {}), the policy feeds 36 (18 x 2)",
+                    "model {}: input width {} ({} x {}), the policy feeds {} ({fed} x 2)",
                     path.display(),
                     cfg.input_width(),
                     cfg.obs_dim,
-                    cfg.n_obs
+                    cfg.n_obs,
+                    2 * fed
+                )));
+            }
+            if policy.backend != "native" && cfg.has_extra_inputs() {
+                return Err(at(format!(
+                    "model {}: takes the clock or the pose, or drops the internal wrench (model.json); \
+                     only the native backend feeds those inputs, not `{}`",
+                    path.display(),
+                    policy.backend
                 )));
             }
             if policy.backend == "native" && cfg.action_dim != 6 {

@@ -3,11 +3,13 @@ description: >
   The paper's evaluation (TacDiffusion, success table) on the shipped models (trees/models): the
   expert and the diffusion policies on the Cuboid and the four novel objects, 50 seeded hole
   poses x 2 trials each, every diffusion model at the paper's inference rate in virtual time with
-  the DS filter, and the filter ablation (the same trials with `hold`, no filter). DF1 runs the
-  paper's tree (approach, contact, policy_insert alone); DF2..DF4 for that tree are not trained
-  yet. DF1..DF3-aligned run after the expert's alignment (trees/diffusion-aligned-insertion.yaml),
-  an extra comparison that is not the paper's system, so they carry no paper row. `zero` is the
-  paper's tree with a zero policy output: what the tree does without the policy.
+  the DS filter, and the filter ablation (the same trials with `hold`, no filter) for DF2. Every
+  diffusion row runs the paper's tree (approach, contact, policy_insert alone). DF1..DF3 are the
+  opt-in layout that inserts (model.json: the TCP pose in the nominal hole frame and a clock that
+  stops at 4 s as inputs, no internal wrench; doc/imitation.md says why); `DF1-paper-inputs`
+  is the paper's 18-value observation, trained on the same data. `zero` is the paper's tree with a
+  zero policy output: what the tree does without the policy. DF3 is in its own config
+  (paper-df3.yaml) so that this grid and that one can run on separate machines.
 seeds:
   # Evaluation seeds start at 100000: demonstrations (tacdiff collect, seeds 0..) and
   # optimisation (tacdiff optimize, seeds 1000..) use the seeds below, so no evaluated pose was
@@ -22,28 +24,24 @@ policies:
     paper: expert
     task: ../tasks/{object}-expert.yaml
   # The paper's rates (RTX 3090): DF1 503.8, DF2 297.5, DF3 141.8, DF4 51.2 Hz. Native backend,
-  # exact f32 weights; add `variants: [f16]` (within 1e-3 of the reference on DF3) to compare.
+  # exact f32 weights; add `variants: [f16]` to compare reduced precision.
   - label: DF1
     paper: DF1
     task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df1-pose/model.safetensors
+    rates_hz: [503.8]
+    filters: [ds]
+  - label: DF2
+    paper: DF2
+    task: ../tasks/{object}-diffusion.yaml
+    model: ../models/cuboid-df2-pose/model.safetensors
+    rates_hz: [297.5]
+    filters: [ds, hold]
+  - label: DF1-paper-inputs
+    task: ../tasks/{object}-diffusion.yaml
     model: ../models/cuboid-df1/model.safetensors
     rates_hz: [503.8]
-    filters: [ds, hold]
+    filters: [ds]
   - label: zero
     task: ../tasks/{object}-diffusion.yaml
     set: ["policy.backend=constant", "policy.params={}"]
-  - label: DF1-aligned
-    task: ../tasks/{object}-diffusion-aligned.yaml
-    model: ../models/cuboid-df1-aligned/model.safetensors
-    rates_hz: [503.8]
-    filters: [ds, hold]
-  - label: DF2-aligned
-    task: ../tasks/{object}-diffusion-aligned.yaml
-    model: ../models/cuboid-df2-aligned/model.safetensors
-    rates_hz: [297.5]
-    filters: [ds, hold]
-  - label: DF3-aligned
-    task: ../tasks/{object}-diffusion-aligned.yaml
-    model: ../models/cuboid-df3-aligned/model.safetensors
-    rates_hz: [141.8]
-    filters: [ds, hold]

@@ -2,8 +2,8 @@ name: smoke
 description: >
   The paper's grid in miniature, runnable on a fresh clone: the expert on the five objects, the
   expert as a policy backend (through the policy path, the filter and the virtual-time rate) on
-  the Cuboid with and without the filter at two inference rates, and the shipped DF1 in the
-  paper's tree on the Cuboid. Two poses per cell, two trials per pose. CI runs it (tests/experiment.rs).
+  the Cuboid with and without the filter at two inference rates, and the shipped DF1 (the pose
+  and clock layout) in the paper's tree on the Cuboid. Two poses per cell, two trials per pose. CI runs it (tests/experiment.rs).
 seeds:
   # Evaluation seeds start at 100000: demonstrations (tacdiff collect, seeds 0..) and
   # optimisation (tacdiff optimize, seeds 1000..) use the seeds below, so no evaluated pose was
@@ -25,11 +25,11 @@ policies:
     set: ["tree=../diffusion-aligned-insertion.yaml"]
     rates_hz: [1000, 100]
     filters: [ds, hold]
-  # The shipped DF1 in the paper's tree (its trials end within about 1 s: it does not insert yet).
+  # The shipped DF1 in the paper's tree (trees/models/cuboid-df1-pose).
   - label: DF1
     paper: DF1
     tasks:
       cuboid: ../tasks/cuboid-diffusion.yaml
-    model: ../models/cuboid-df1/model.safetensors
+    model: ../models/cuboid-df1-pose/model.safetensors
     rates_hz: [503.8]
     filters: [ds]

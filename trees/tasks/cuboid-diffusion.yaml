@@ -2,12 +2,15 @@ name: cuboid-diffusion
 description: >
   The paper's system on the Cuboid (the object it was trained on): approach and contact, then policy_insert alone
   for the whole insertion (trees/diffusion-insertion.yaml, the released script's impedance),
-  the feed-forward wrench sampled by the native backend from the shipped DF1 trained on every
-  post-contact tick of 1500 Cuboid demonstrations (trees/models/cuboid-df1/train.json says how),
-  through the paper's dynamic-system filter at 500 Hz in virtual time. It does not yet insert
-  (README, "Where the policy acts"): the shipped expert moves its set-point, which the paper's
-  18-value observation cannot follow. `--set policy.backend=constant --set policy.params={}`
-  runs the same tree with a zero policy output.
+  the feed-forward wrench sampled by the native backend from the shipped DF2 (N = 256) trained on
+  every post-contact tick of 1500 Cuboid demonstrations (trees/models/cuboid-df2-pose/train.json
+  says how), at the paper's DF2 rate (297.5 Hz) in virtual time, through the paper's
+  dynamic-system filter. Its inputs are an opt-in layout, not the paper's 18 values: the TCP pose
+  in the nominal hole frame and the policy's clock (stopping at 4 s) beside the external wrench
+  and the twist, without the internal wrench (model.json; doc/imitation.md says why). The paper's
+  18-value DF1 trained on the same data runs with `--set
+  policy.params.model=../models/cuboid-df1/model.safetensors` (it does not insert); `--set
+  policy.backend=constant --set policy.params={}` runs the same tree with a zero policy output.
 driver:
   plugin: mujoco
 object: ../objects/cuboid.yaml
@@ -16,9 +19,9 @@ hole:
 tree: ../diffusion-insertion.yaml
 policy:
   backend: native
-  rate_hz: 500
+  rate_hz: 297.5
   params:
-    model: ../models/cuboid-df1/model.safetensors
+    model: ../models/cuboid-df2-pose/model.safetensors
 filter:
   plugin: ds
 success:
