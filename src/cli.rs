@@ -264,6 +264,35 @@ pub enum Command {
         #[command(subcommand)]
         action: RobotCommand,
     },
+    /// The inference side of the paper's two-computer setup: serve a model's actions over UDP
+    /// with the released code's protocol, for a robot computer running the `remote` policy
+    /// backend (or the authors' robot side).
+    ///
+    /// Each datagram on --listen is one control tick's 18 current values as text `[v1, ...]`
+    /// (`end` empties the history); once 7 are held, every batch of new observations gives one
+    /// action from the latest and the 7th-latest (6 ticks back), sent to --reply as 34 bytes
+    /// (4 x 127, counter, 24, six little-endian f32, 4 x 126). Prints actions served per second;
+    /// Ctrl-C stops. Example:
+    ///   tacdiff serve models/df3/model.safetensors --listen 0.0.0.0:1501 --reply 172.16.0.1:2333
+    Serve {
+        /// The model: a .safetensors file with its config beside it (native, onnx, torch), or a
+        /// released .onnx graph (onnx).
+        model: PathBuf,
+        /// Where observations arrive, HOST:PORT (the released code's server port is 1501).
+        #[arg(long, value_name = "HOST:PORT", default_value = "0.0.0.0:1501")]
+        listen: String,
+        /// Where actions go: the robot computer's HOST:PORT (the released code's robot port is
+        /// 2333; the `remote` backend's `listen_on`).
+        #[arg(long, value_name = "HOST:PORT")]
+        reply: String,
+        /// Policy backend: native, onnx or torch (any registered backend with a `model`
+        /// parameter).
+        #[arg(long, default_value = "native")]
+        backend: String,
+        /// Seed of the sampling noise.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// The simulated scene (MuJoCo): export it, or draw a trial.
     Sim {
         /// What to do.

@@ -24,6 +24,7 @@ pub fn builtin() -> Registry {
     r.add_policy(Arc::new(tacdiff_policy_torch::TorchFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_replay::ReplayFactory), PluginSource::BuiltIn);
     r.add_policy(Arc::new(tacdiff_policy_constant::ConstantFactory), PluginSource::BuiltIn);
+    r.add_policy(Arc::new(tacdiff_policy_remote::RemoteFactory), PluginSource::BuiltIn);
     for f in tacdiff_skills::factories() {
         r.add_primitive(f, PluginSource::BuiltIn);
     }

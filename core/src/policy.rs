@@ -20,6 +20,11 @@ pub struct PolicyContext {
     pub pose: [f32; POSE_LEN],
     /// The same, at the previous observation (`PREVIOUS_OFFSET` ticks back).
     pub pose_prev: [f32; POSE_LEN],
+    /// The control tick of the current observation, counted from the trial's first policy
+    /// tick. In real time the policy thread may see a tick's observation more than once or
+    /// miss one; a policy that must see every tick exactly once (the `remote` backend, whose
+    /// server builds its own history from what it is sent) tells them apart by this.
+    pub tick: u64,
 }
 
 /// A policy backend.
@@ -36,6 +41,12 @@ pub trait Policy: Send {
     fn act_at(&mut self, input: &PolicyInput, context: &PolicyContext) -> Result<PolicyOutput, PluginError> {
         let _ = context;
         self.act(input)
+    }
+    /// Whether the policy can only run beside a real robot, in real time (a link to another
+    /// computer, whose time does not stop with the simulator's). The executor refuses to run
+    /// such a policy with a simulated driver.
+    fn needs_real_time(&self) -> bool {
+        false
     }
 }
 

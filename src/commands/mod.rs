@@ -11,6 +11,7 @@ mod plugins;
 mod reference;
 mod robot;
 mod run;
+mod serve;
 mod sim;
 mod train;
 mod tree;
@@ -110,6 +111,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Robot { action } => match action {
             crate::cli::RobotCommand::Recover { address } => robot::recover(&address),
         },
+        Command::Serve { model, listen, reply, backend, seed } => {
+            serve::run(&model, &listen, &reply, &backend, seed)
+        }
         Command::Sim { action } => match action {
             crate::cli::SimCommand::Export { task, out, seed } => sim::export(&task, &out, seed),
             crate::cli::SimCommand::Snapshot { task, seed, out } => sim::snapshot(&task, seed, &out),

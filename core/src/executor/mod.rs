@@ -106,6 +106,9 @@ pub struct Executor {
     loop_state: LoopState,
     trace: Trace,
     equivalent: Option<Equivalent>,
+    /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
+    /// moves onto its thread.
+    policy_needs_real_time: bool,
 }
 
 /// The reference of the equivalent action: the policy primitive whose own command (set-point,
@@ -171,7 +174,7 @@ struct TickResult {
 /// The poses a policy may take beside its 36 inputs (the clock is its runner's).
 fn policy_context(poses: &History<HolePose>) -> PolicyContext {
     let f32s = |p: HolePose| p.0.map(|v| v as f32);
-    PolicyContext { clock_s: 0.0, pose: f32s(poses.current()), pose_prev: f32s(poses.previous()) }
+    PolicyContext { clock_s: 0.0, pose: f32s(poses.current()), pose_prev: f32s(poses.previous()), tick: 0 }
 }
 
 fn trip_reason(t: Trip) -> EndReason {
@@ -214,6 +217,7 @@ impl Executor {
         config: ExecutorConfig,
     ) -> Self {
         let info = driver.info().clone();
+        let policy_needs_real_time = policy.as_ref().is_some_and(|p| p.needs_real_time());
         let stop_ticks = (config.safety.stop_ramp_s / info.period_s).ceil() as usize;
         let ticks = (config.time_limit_s / info.period_s).ceil() as usize + stop_ticks + 2;
         let mut trace = Trace::with_capacity(if config.record_trace { ticks } else { 0 });
@@ -255,6 +259,7 @@ impl Executor {
             loop_state,
             trace,
             equivalent: None,
+            policy_needs_real_time,
         }
     }
 
@@ -304,7 +309,13 @@ impl Executor {
         self.filter.reset(&Wrench::zeros());
         let simulated = self.driver.info().simulated;
         let mut early_end = None;
-        if simulated {
+        if simulated && self.policy_needs_real_time {
+            early_end = Some(EndReason::Error(
+                "the policy backend runs in real time only (beside a real robot driver, such as \
+                 franka); this task's driver is simulated"
+                    .into(),
+            ));
+        } else if simulated {
             // Virtual time: the policy answers on its own thread, behind the inference deadline.
             if self.worker.is_none()
                 && let Some(p) = self.policy.take()

@@ -123,7 +123,8 @@ impl VirtualPolicy {
                 return Err(PolicyStop::BadInput);
             }
             let clock_s = now_s - *self.first_call_s.get_or_insert(now_s);
-            let context = PolicyContext { clock_s, ..*context };
+            let tick = (clock_s / self.period_s).round() as u64;
+            let context = PolicyContext { clock_s, tick, ..*context };
             let (a, took) = policy.act(input, &context, deadline).map_err(|e| match e {
                 CallError::Stalled(d) => PolicyStop::Stalled(d.as_secs_f64()),
                 CallError::Lost => PolicyStop::Lost,
@@ -180,8 +181,8 @@ impl RealtimePolicy {
                 // The policy's clock: wall-clock seconds since the first observation.
                 let mut first: Option<std::time::Instant> = None;
                 while !s.load(Ordering::Relaxed) {
-                    let slot = match i.read() {
-                        Some((v, n)) if n > 0 => v,
+                    let (slot, version) = match i.read() {
+                        Some((v, n)) if n > 0 => (v, n),
                         _ => {
                             std::thread::sleep(std::time::Duration::from_micros(100));
                             continue;
@@ -192,7 +193,8 @@ impl RealtimePolicy {
                         continue;
                     }
                     let clock_s = first.get_or_insert_with(std::time::Instant::now).elapsed().as_secs_f64();
-                    let (obs, context) = split_slot(&slot, clock_s);
+                    // The slot is written once per control tick: its version numbers them.
+                    let (obs, context) = split_slot(&slot, clock_s, version - 1);
                     match contain(|| policy.act_at(&obs, &context)) {
                         // A non-finite action is handed on as it is: the executor's checks
                         // see it and stop the trial.
@@ -270,11 +272,12 @@ impl RealtimePolicy {
     }
 }
 
-/// The policy input and context of a real-time input slot, at the policy's clock `clock_s`.
-fn split_slot(slot: &[f32; RT_INPUT_LEN], clock_s: f64) -> (PolicyInput, PolicyContext) {
+/// The policy input and context of a real-time input slot, at the policy's clock `clock_s` and
+/// the slot's control tick `tick`.
+fn split_slot(slot: &[f32; RT_INPUT_LEN], clock_s: f64, tick: u64) -> (PolicyInput, PolicyContext) {
     let mut obs = [0.0f32; 36];
     obs.copy_from_slice(&slot[..36]);
-    let mut context = PolicyContext { clock_s, ..PolicyContext::default() };
+    let mut context = PolicyContext { clock_s, tick, ..PolicyContext::default() };
     context.pose.copy_from_slice(&slot[36..36 + POSE_LEN]);
     context.pose_prev.copy_from_slice(&slot[36 + POSE_LEN..]);
     (obs, context)

@@ -261,7 +261,7 @@ fn the_input_layout_is_checked_and_the_clock_stops_at_its_limit() {
     let input: [f32; 36] = std::array::from_fn(|i| i as f32);
     let mut x = [0.0f32; tacdiff_diffusion_model::MAX_INPUT_WIDTH];
     for (clock_s, now, before) in [(1.0, 1.0, 0.994), (9.0, 4.0, 4.0)] {
-        let ctx = PolicyContext { clock_s, pose: [0.5; 6], pose_prev: [0.25; 6] };
+        let ctx = PolicyContext { clock_s, pose: [0.5; 6], pose_prev: [0.25; 6], tick: 0 };
         let n = c.network_input(&input, &ctx, &mut x);
         assert_eq!(n, 50);
         assert_eq!(x[..18], input[..18]);

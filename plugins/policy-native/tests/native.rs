@@ -293,8 +293,12 @@ fn a_pose_model_without_the_internal_wrench_reads_the_pose_and_not_f_in() {
         normalise: false,
         ..ModelConfig::with_hidden(128)
     };
-    let a =
-        PolicyContext { clock_s: 0.5, pose: [0.001, -0.002, 0.01, 0.02, -0.01, 0.03], pose_prev: [0.0; 6] };
+    let a = PolicyContext {
+        clock_s: 0.5,
+        pose: [0.001, -0.002, 0.01, 0.02, -0.01, 0.03],
+        pose_prev: [0.0; 6],
+        tick: 0,
+    };
     let b = PolicyContext { pose: [-0.001, 0.002, 0.0, 0.0, 0.01, -0.03], ..a };
     let actions = extra_input_model_matches_the_reference(&c, "pose", &[a, b], |x, input, c| {
         // [f_ext, twist, pose, clock] now, then 6 ticks back
