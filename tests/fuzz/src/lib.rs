@@ -27,6 +27,8 @@ pub const TARGETS: &[(&str, Target)] = &[
     ("model_safetensors", model_safetensors),
     ("onnx_model", onnx_model),
     ("dataset", dataset),
+    ("remote_observation", remote_observation),
+    ("remote_action", remote_action),
 ];
 
 /// The built-in plugins the task and tree loaders consult (parameter specs only; nothing is
@@ -143,6 +145,18 @@ pub fn tree_yaml(data: &[u8]) -> Verdict {
     let expr = ExprContext { engine: &engine, vars: None };
     let def = tacdiff_core::tree::load_tree(&file.0, &registry, &expr).map_err(|d| d.to_string())?;
     tacdiff_core::tree::TreeRuntime::build(def, &registry, &engine).map(|_| ()).map_err(|d| d.to_string())
+}
+
+/// A datagram `tacdiff serve` receives from the network: an observation as text or `end`
+/// (`tacdiff_policy_remote::codec::decode_observation`).
+pub fn remote_observation(data: &[u8]) -> Verdict {
+    tacdiff_policy_remote::codec::decode_observation(data).map(|_| ()).map_err(|e| e.to_string())
+}
+
+/// A datagram the `remote` backend receives from the network: a 34-byte action
+/// (`tacdiff_policy_remote::codec::decode_action`).
+pub fn remote_action(data: &[u8]) -> Verdict {
+    tacdiff_policy_remote::codec::decode_action(data).map(|_| ()).map_err(|e| e.to_string())
 }
 
 /// An object file: the MuJoCo driver's `ObjectSpec::from_yaml`, then the geometry the scene
