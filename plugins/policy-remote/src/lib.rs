@@ -18,7 +18,6 @@ pub mod codec;
 pub mod server;
 
 use codec::{ACTION_PACKET_LEN, END, OBS_TEXT_MAX, PacketError, decode_action, encode_observation};
-use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::{Duration, Instant};
 use tacdiff_core::observation::PolicyInput;
@@ -31,10 +30,12 @@ use thiserror::Error;
 pub const SERVER_PORT: u16 = 1501;
 /// The released code's robot port (actions come back there).
 pub const ROBOT_PORT: u16 = 2333;
-/// How long one call waits for a reply when none is queued [s]. Much shorter than a control
-/// tick, so the policy thread sees every tick's observation; long enough that it sleeps in the
-/// kernel instead of spinning a core.
-const POLL: Duration = Duration::from_micros(250);
+/// How long a call with nothing to do (no new tick, no reply) sleeps before it returns. Much
+/// shorter than a control tick, so the policy thread sees every tick's observation; long enough
+/// that it sleeps instead of spinning a core. A sleep, not a socket timeout: Linux rounds
+/// `SO_RCVTIMEO` up to whole jiffies (1 to 4 ms), which made the thread miss most ticks
+/// (measured: 108 of 600 ticks sent).
+const POLL: Duration = Duration::from_micros(100);
 /// Observations the server must hold before it answers (the latest and the 7th-latest).
 pub const HISTORY: usize = 7;
 
@@ -155,7 +156,7 @@ impl RemotePolicy {
     pub fn new(config: RemoteConfig) -> Result<Self, RemoteError> {
         let err = |source| RemoteError::Socket { field: "listen_on", addr: config.listen_on, source };
         let socket = UdpSocket::bind(config.listen_on).map_err(err)?;
-        socket.set_read_timeout(Some(POLL)).map_err(err)?;
+        socket.set_nonblocking(true).map_err(err)?;
         Ok(Self {
             config,
             socket,
@@ -181,39 +182,39 @@ impl RemotePolicy {
         s
     }
 
-    /// Takes every queued reply, waiting at most about [`POLL`] for the first.
-    fn receive(&mut self) {
-        let start = Instant::now();
-        loop {
+    /// Takes every queued reply (at most 64, so a flooding sender cannot hold the thread) and
+    /// returns how many datagrams were read.
+    fn receive(&mut self) -> usize {
+        let mut read = 0;
+        while read < 64 {
             match self.socket.recv_from(&mut self.rx) {
                 Ok((n, from)) => {
+                    read += 1;
                     if from.ip() != self.config.send_to.ip() {
                         self.stats.foreign_packets += 1;
-                    } else {
-                        match decode_action(&self.rx[..n]) {
-                            Ok(_) if self.stats.sent < HISTORY as u64 => self.stats.early_packets += 1,
-                            Ok((_, a)) => {
-                                let now = Instant::now();
-                                if let Some(t) = self.last_action {
-                                    self.stats.max_gap_s = self.stats.max_gap_s.max((now - t).as_secs_f64());
-                                }
-                                self.latest = a;
-                                self.last_action = Some(now);
-                                self.stats.received += 1;
+                        continue;
+                    }
+                    match decode_action(&self.rx[..n]) {
+                        Ok(_) if self.stats.sent < HISTORY as u64 => self.stats.early_packets += 1,
+                        Ok((_, a)) => {
+                            let now = Instant::now();
+                            if let Some(t) = self.last_action {
+                                self.stats.max_gap_s = self.stats.max_gap_s.max((now - t).as_secs_f64());
                             }
-                            Err(_) => self.stats.bad_packets += 1,
+                            self.latest = a;
+                            self.last_action = Some(now);
+                            self.stats.received += 1;
                         }
+                        Err(_) => self.stats.bad_packets += 1,
                     }
                 }
-                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => break,
-                // Linux reports an earlier datagram's ICMP error (port unreachable) here: the
-                // server is not up yet. The staleness limit decides when that ends the trial.
+                // Nothing queued (WouldBlock), or Linux reporting an earlier datagram's ICMP
+                // error (port unreachable: the server is not up yet); the staleness limit
+                // decides when that ends the trial.
                 Err(_) => break,
             }
-            if start.elapsed() >= POLL {
-                break;
-            }
         }
+        read
     }
 
     fn log_trial(&self) {
@@ -239,7 +240,8 @@ impl RemotePolicy {
     /// One call of the policy thread: sends the tick's observation if it is new, takes the
     /// replies, and hands on the latest action (zero until the first) unless it is too old.
     pub fn step(&mut self, input: &PolicyInput, tick: u64) -> Result<PolicyOutput, RemoteError> {
-        if self.last_tick != Some(tick) {
+        let new_tick = self.last_tick != Some(tick);
+        if new_tick {
             if let Some(last) = self.last_tick
                 && tick > last + 1
             {
@@ -253,7 +255,9 @@ impl RemotePolicy {
             }
             self.first_sent.get_or_insert_with(Instant::now);
         }
-        self.receive();
+        if self.receive() == 0 && !new_tick {
+            std::thread::sleep(POLL);
+        }
         let max = self.config.max_age;
         match (self.last_action, self.first_sent) {
             (Some(t), _) if t.elapsed() > max => Err(RemoteError::Stale(format!(
@@ -282,8 +286,7 @@ impl Policy for RemotePolicy {
     fn reset(&mut self, _seed: u64) {
         self.log_trial();
         let _ = self.socket.send_to(END, self.config.send_to);
-        // Drop what is queued (POLL bounds each wait; a server that keeps sending is cut off
-        // after 20 ms).
+        // Drop what is queued (a server that keeps sending is cut off after 20 ms).
         let t0 = Instant::now();
         while self.socket.recv_from(&mut self.rx).is_ok() && t0.elapsed() < Duration::from_millis(20) {}
         self.latest = [0.0; 6];

@@ -179,3 +179,49 @@ fn missed_ticks_are_counted_and_repeated_ticks_not_resent() {
     assert_eq!((s.sent, s.skipped_ticks), (4, 2));
     assert!(remote.needs_real_time());
 }
+
+#[test]
+fn through_the_real_time_runner_each_control_tick_is_sent_once() {
+    use tacdiff_core::executor::RealtimePolicy;
+    const TICKS: u64 = 600;
+    let model = Model::random(&ModelConfig::df(1).expect("df1"), 5).expect("model");
+    let mut served = NativePolicy::from_model(&model, NativeOptions::default()).expect("server policy");
+    let mut server = Server::bind(loopback()).expect("server binds");
+    let mut remote = client(server.local_addr().expect("server address"), Duration::from_secs(5));
+    remote.reset(0);
+    let reply = remote.local_addr().expect("client address");
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let handle = std::thread::spawn(move || server.run(reply, &mut served, &s, |_| {}));
+
+    // The control loop's side: publish one observation per 1 ms tick, read the latest action.
+    let mut rt = RealtimePolicy::start(Box::new(remote));
+    let t0 = Instant::now();
+    let mut nonzero = 0;
+    for k in 0..TICKS {
+        let mut input = [0f32; 36];
+        input[..18].copy_from_slice(&observation(k as usize));
+        let a = rt.tick(&input, &PolicyContext::default(), 5000).expect("the runner hands on actions");
+        if a.iter().any(|v| *v != 0.0) {
+            nonzero += 1;
+        }
+        let next = t0 + Duration::from_millis(k + 1);
+        std::thread::sleep(next.saturating_duration_since(Instant::now()));
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    assert!(rt.stop().is_some(), "the policy thread stops");
+    stop.store(true, Ordering::Relaxed);
+    let stats = handle.join().expect("server thread").expect("server ran");
+    // Never more observations than ticks (a tick sent twice would shift the server's pairing);
+    // a loaded machine may make the policy thread miss a few (a socket timeout in place of the
+    // sleep, rounded up to jiffies, sent 108 of 600).
+    assert!(stats.observations <= TICKS, "{stats:?}");
+    assert!(stats.observations >= TICKS / 2, "{stats:?}");
+    assert!(stats.served > 0 && nonzero > 0, "{stats:?}");
+    println!(
+        "real-time runner at 1 kHz for {secs:.2} s: {} of {TICKS} ticks sent, {} actions served ({:.1}/s)",
+        stats.observations,
+        stats.served,
+        stats.served as f64 / secs
+    );
+}
