@@ -312,6 +312,44 @@ mod tests {
             .collect()
     }
 
+    /// Answers with the context's tick number.
+    struct TickEcho;
+
+    impl Policy for TickEcho {
+        fn reset(&mut self, _seed: u64) {}
+        fn act(&mut self, _input: &PolicyInput) -> Result<[f32; 6], PluginError> {
+            Ok([f32::NAN; 6])
+        }
+        fn act_at(&mut self, _input: &PolicyInput, context: &PolicyContext) -> Result<[f32; 6], PluginError> {
+            Ok([context.tick as f32, 0.0, 0.0, 0.0, 0.0, 0.0])
+        }
+    }
+
+    #[test]
+    fn the_context_numbers_the_control_ticks_from_the_first_policy_tick() {
+        // Virtual time, 500 Hz: inferences start at ticks 0, 2, 4 of the policy's clock
+        // (control ticks 10, 12, 14), each delivered two ticks later.
+        let mut w = PolicyWorker::start(Box::new(TickEcho)).expect("worker starts");
+        let mut r = VirtualPolicy::new(PolicyTiming::RateHz(500.0), 1e-3);
+        r.reset();
+        let f: Vec<f64> = (10..17)
+            .map(|k| {
+                r.tick(&mut w, Duration::from_secs(5), k as f64 * 1e-3, &[0.0; 36], &PolicyContext::default())
+                    .expect("acts")[0]
+            })
+            .collect();
+        assert_eq!(f, vec![0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 4.0]);
+        // Real time: the input slot's version numbers the ticks the loop published.
+        let mut rt = RealtimePolicy::start(Box::new(TickEcho));
+        let mut last = 0.0;
+        for _ in 0..200 {
+            last = rt.tick(&[0.0; 36], &PolicyContext::default(), 1_000_000).expect("acts")[0];
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        assert!(rt.stop().is_some());
+        assert!((100.0..=199.0).contains(&last), "the last action's tick {last}");
+    }
+
     #[test]
     fn at_the_control_rate_the_action_of_tick_k_is_used_in_tick_k() {
         let f = run(PolicyTiming::RateHz(1000.0), 5);
