@@ -123,7 +123,8 @@ impl VirtualPolicy {
                 return Err(PolicyStop::BadInput);
             }
             let clock_s = now_s - *self.first_call_s.get_or_insert(now_s);
-            let context = PolicyContext { clock_s, ..*context };
+            let tick = (clock_s / self.period_s).round() as u64;
+            let context = PolicyContext { clock_s, tick, ..*context };
             let (a, took) = policy.act(input, &context, deadline).map_err(|e| match e {
                 CallError::Stalled(d) => PolicyStop::Stalled(d.as_secs_f64()),
                 CallError::Lost => PolicyStop::Lost,
@@ -180,8 +181,8 @@ impl RealtimePolicy {
                 // The policy's clock: wall-clock seconds since the first observation.
                 let mut first: Option<std::time::Instant> = None;
                 while !s.load(Ordering::Relaxed) {
-                    let slot = match i.read() {
-                        Some((v, n)) if n > 0 => v,
+                    let (slot, version) = match i.read() {
+                        Some((v, n)) if n > 0 => (v, n),
                         _ => {
                             std::thread::sleep(std::time::Duration::from_micros(100));
                             continue;
@@ -192,7 +193,8 @@ impl RealtimePolicy {
                         continue;
                     }
                     let clock_s = first.get_or_insert_with(std::time::Instant::now).elapsed().as_secs_f64();
-                    let (obs, context) = split_slot(&slot, clock_s);
+                    // The slot is written once per control tick: its version numbers them.
+                    let (obs, context) = split_slot(&slot, clock_s, version - 1);
                     match contain(|| policy.act_at(&obs, &context)) {
                         // A non-finite action is handed on as it is: the executor's checks
                         // see it and stop the trial.
@@ -270,11 +272,12 @@ impl RealtimePolicy {
     }
 }
 
-/// The policy input and context of a real-time input slot, at the policy's clock `clock_s`.
-fn split_slot(slot: &[f32; RT_INPUT_LEN], clock_s: f64) -> (PolicyInput, PolicyContext) {
+/// The policy input and context of a real-time input slot, at the policy's clock `clock_s` and
+/// the slot's control tick `tick`.
+fn split_slot(slot: &[f32; RT_INPUT_LEN], clock_s: f64, tick: u64) -> (PolicyInput, PolicyContext) {
     let mut obs = [0.0f32; 36];
     obs.copy_from_slice(&slot[..36]);
-    let mut context = PolicyContext { clock_s, ..PolicyContext::default() };
+    let mut context = PolicyContext { clock_s, tick, ..PolicyContext::default() };
     context.pose.copy_from_slice(&slot[36..36 + POSE_LEN]);
     context.pose_prev.copy_from_slice(&slot[36 + POSE_LEN..]);
     (obs, context)
@@ -307,6 +310,44 @@ mod tests {
                 r.tick(&mut w, deadline, k as f64 * 1e-3, &input, &PolicyContext::default()).expect("acts")[0]
             })
             .collect()
+    }
+
+    /// Answers with the context's tick number.
+    struct TickEcho;
+
+    impl Policy for TickEcho {
+        fn reset(&mut self, _seed: u64) {}
+        fn act(&mut self, _input: &PolicyInput) -> Result<[f32; 6], PluginError> {
+            Ok([f32::NAN; 6])
+        }
+        fn act_at(&mut self, _input: &PolicyInput, context: &PolicyContext) -> Result<[f32; 6], PluginError> {
+            Ok([context.tick as f32, 0.0, 0.0, 0.0, 0.0, 0.0])
+        }
+    }
+
+    #[test]
+    fn the_context_numbers_the_control_ticks_from_the_first_policy_tick() {
+        // Virtual time, 500 Hz: inferences start at ticks 0, 2, 4 of the policy's clock
+        // (control ticks 10, 12, 14), each delivered two ticks later.
+        let mut w = PolicyWorker::start(Box::new(TickEcho)).expect("worker starts");
+        let mut r = VirtualPolicy::new(PolicyTiming::RateHz(500.0), 1e-3);
+        r.reset();
+        let f: Vec<f64> = (10..17)
+            .map(|k| {
+                r.tick(&mut w, Duration::from_secs(5), k as f64 * 1e-3, &[0.0; 36], &PolicyContext::default())
+                    .expect("acts")[0]
+            })
+            .collect();
+        assert_eq!(f, vec![0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 4.0]);
+        // Real time: the input slot's version numbers the ticks the loop published.
+        let mut rt = RealtimePolicy::start(Box::new(TickEcho));
+        let mut last = 0.0;
+        for _ in 0..200 {
+            last = rt.tick(&[0.0; 36], &PolicyContext::default(), 1_000_000).expect("acts")[0];
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        assert!(rt.stop().is_some());
+        assert!((100.0..=199.0).contains(&last), "the last action's tick {last}");
     }
 
     #[test]
