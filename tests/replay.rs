@@ -63,7 +63,12 @@ fn fit_runs_on(demos: &Path) {
         return;
     }
     let script = root().join("doc/examples/fit_equivalent_action.py");
-    let out = std::process::Command::new(&python).arg(&script).arg(demos).args(["3", "1"]).output().expect("python");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(demos)
+        .args(["3", "1"])
+        .output()
+        .expect("python");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}\n{}", text, String::from_utf8_lossy(&out.stderr));
     for set in ["paper's 36: R^2", "no f_in + pose: R^2", "no f_in + pose + time/phase: R^2"] {

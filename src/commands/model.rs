@@ -197,8 +197,11 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
     let width = if model.extension().and_then(|e| e.to_str()) == Some("onnx") {
         36
     } else {
-        let c = load_model(model)?.config;
-        if c.has_extra_inputs() { c.input_width() } else { 36 }
+        // A file that does not load is reported below, after the input's own check.
+        match load_model(model) {
+            Ok(m) if m.config.has_extra_inputs() => m.config.input_width(),
+            _ => 36,
+        }
     };
     if x.len() != width {
         return Err(if width == 36 {
