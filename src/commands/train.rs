@@ -120,9 +120,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     model.clock_max_s = args.clock_max;
     model.pose = args.pose;
     model.internal_wrench = !args.no_internal_wrench;
-    if model.has_extra_inputs() {
-        model.obs_dim = model.layout_obs_dim();
-    }
+    model.obs_dim = model.layout_obs_dim();
     if let Some(b2) = args.beta2 {
         model.beta2 = b2;
     }

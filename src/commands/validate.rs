@@ -87,7 +87,7 @@ fn check_model(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics>
             let cfg = tacdiff_diffusion_model::check_model_file(path)
                 .map_err(|e| at(format!("model {}: {e}", path.display())))?;
             // What the native backend refuses when it is built.
-            let fed = if cfg.has_extra_inputs() { cfg.layout_obs_dim() } else { 18 };
+            let fed = cfg.layout_obs_dim();
             if policy.backend == "native" && (cfg.n_obs != 2 || cfg.obs_dim != fed) {
                 return Err(at(format!(
                     "model {}: input width {} ({} x {}), the policy feeds {} ({fed} x 2)",

@@ -117,6 +117,16 @@ impl ModelConfig {
         self.clock || self.pose || !self.internal_wrench
     }
 
+    /// The input layout in words: the paper's inputs, or the clock, pose and internal-wrench
+    /// choices.
+    pub fn inputs_in_words(&self) -> String {
+        if self.has_extra_inputs() {
+            format!("clock {}, pose {}, internal wrench {}", self.clock, self.pose, self.internal_wrench)
+        } else {
+            "the paper's inputs".to_string()
+        }
+    }
+
     /// Values of one observation in this layout: the paper's 18, less the internal wrench's 6
     /// when it is dropped, plus 6 with the pose and 1 with the clock.
     pub fn layout_obs_dim(&self) -> usize {

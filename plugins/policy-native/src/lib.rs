@@ -348,7 +348,7 @@ impl NativeFactory {
         let opts = NativeOptions { threads, precision, trace: params.flag("trace"), seed, isa: None };
         let m = Model::load(Path::new(path))?;
         let c = &m.config;
-        let fed = if c.has_extra_inputs() { c.layout_obs_dim() } else { 18 };
+        let fed = c.layout_obs_dim();
         if c.n_obs != 2 || c.obs_dim != fed {
             return Err(NativeError::Unsupported(format!(
                 "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2; other widths only with the clock, pose or internal-wrench flags of model.json)",

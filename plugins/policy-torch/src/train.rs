@@ -46,6 +46,13 @@ impl TrainingSet {
         self.actions.is_empty()
     }
 
+    /// The rows' input layout in words ([`ModelConfig::inputs_in_words`]).
+    pub fn inputs_in_words(&self) -> String {
+        self.layout
+            .as_ref()
+            .map_or_else(|| ModelConfig::default().inputs_in_words(), ModelConfig::inputs_in_words)
+    }
+
     /// Whether the rows need the episodes' poses.
     pub fn needs_pose(&self) -> bool {
         self.layout.as_ref().is_some_and(|l| l.pose)
@@ -212,23 +219,14 @@ pub fn train(
 ) -> Result<TrainOutcome, TorchError> {
     cfg.model.validate()?;
     let c = &cfg.model;
-    let layout_of = |l: Option<&ModelConfig>| l.map(|l| (l.clock, l.pose, l.internal_wrench));
-    if c.input_width() != data.width()
-        || layout_of(c.has_extra_inputs().then_some(c)) != layout_of(data.layout.as_ref())
-        || c.action_dim != 6
-    {
-        let words = |l: Option<(bool, bool, bool)>| {
-            l.map_or("the paper's inputs".to_string(), |(c, p, i)| {
-                format!("clock {c}, pose {p}, internal wrench {i}")
-            })
-        };
+    if c.input_width() != data.width() || c.inputs_in_words() != data.inputs_in_words() || c.action_dim != 6 {
         return Err(TorchError::Unsupported(format!(
             "a {} -> {} model ({}) for rows of {} ({})",
             c.input_width(),
             c.action_dim,
-            words(layout_of(c.has_extra_inputs().then_some(c))),
+            c.inputs_in_words(),
             data.width(),
-            words(layout_of(data.layout.as_ref()))
+            data.inputs_in_words()
         )));
     }
     if cfg.batch == 0 || cfg.epochs == 0 || cfg.val_every == 0 {
