@@ -210,6 +210,26 @@ pub enum Command {
         /// collected task's. Example: --equivalent-for trees/diffusion-insertion.yaml
         #[arg(long, value_name = "TREE")]
         equivalent_for: Option<PathBuf>,
+        /// Add a random wrench to the executed command, so the demonstrations show the expert
+        /// correcting states it would not reach undisturbed (DART-style data for imitation):
+        /// six amplitudes fx,fy,fz [N], tx,ty,tz [Nm] in the TCP frame. Each episode draws a
+        /// scale in [0, 1]; the wrench ramps between targets drawn uniformly within the scaled
+        /// amplitudes every --disturb-period. a_eq stays the undisturbed command (use with
+        /// --equivalent-for and train on `--action equivalent`). Example: --disturb 3,3,2,0.3,0.3,0.1
+        #[arg(long, value_name = "FX,FY,FZ,TX,TY,TZ", value_parser = parse_amplitudes)]
+        disturb: Option<[f64; 6]>,
+        /// Time between two drawn disturbance targets [s].
+        #[arg(long, value_name = "S", default_value_t = 0.2, requires = "disturb", value_parser = parse_period)]
+        disturb_period: f64,
+        /// Primitives during which no disturbance is added (comma-separated registry names).
+        #[arg(
+            long,
+            value_name = "NAMES",
+            default_value = "approach,contact",
+            value_delimiter = ',',
+            requires = "disturb"
+        )]
+        disturb_skip: Vec<String>,
     },
     /// Train the diffusion policy's noise estimator (DDPM, libtorch on the CPU) on a recorded
     /// dataset.
@@ -557,4 +577,25 @@ pub enum ActionColumn {
     FeedForward,
     /// `action.equivalent`: a_eq against the dataset's policy tree.
     Equivalent,
+}
+
+/// Six finite, non-negative disturbance amplitudes.
+fn parse_amplitudes(s: &str) -> Result<[f64; 6], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{}`: {e}", x.trim())))
+        .collect::<Result<_, _>>()?;
+    let a: [f64; 6] = v.try_into().map_err(|v: Vec<f64>| {
+        format!("six amplitudes fx,fy,fz [N], tx,ty,tz [Nm] are needed, got {}", v.len())
+    })?;
+    if let Some(x) = a.iter().find(|x| !x.is_finite() || **x < 0.0) {
+        return Err(format!("amplitude {x} must be finite and >= 0"));
+    }
+    Ok(a)
+}
+
+/// A positive, finite period in seconds.
+fn parse_period(s: &str) -> Result<f64, String> {
+    let p: f64 = s.parse().map_err(|e| format!("`{s}`: {e}"))?;
+    if p.is_finite() && p > 0.0 { Ok(p) } else { Err(format!("{p} s: the period must be > 0")) }
 }

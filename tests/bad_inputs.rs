@@ -132,6 +132,22 @@ fn numeric_arguments_are_checked() {
         assert!(text(&out.stderr).contains("1..=64"), "{}", text(&out.stderr));
     }
     assert!(!Path::new(env!("CARGO_MANIFEST_DIR")).join("unused-dataset").exists());
+    let collect = ["collect", TASK, "--episodes", "1", "--out", "unused-dataset"];
+    for (extra, needle) in [
+        (vec!["--disturb", "1,2"], "six amplitudes fx,fy,fz [N], tx,ty,tz [Nm] are needed, got 2"),
+        (vec!["--disturb", "1,1,1,0.1,0.1,-0.1"], "must be finite and >= 0"),
+        (vec!["--disturb", "1,1,1,0.1,0.1,x"], "`x`"),
+        (vec!["--disturb", "1,1,1,0.1,0.1,0.1", "--disturb-period", "0"], "the period must be > 0"),
+        (vec!["--disturb-period", "0.5"], "--disturb"),
+    ] {
+        let out = tacdiff(&[collect.as_slice(), extra.as_slice()].concat());
+        assert_clean_failure(&out, 2, needle);
+    }
+    let out = tacdiff(
+        &[collect.as_slice(), &["--disturb", "1,1,1,0.1,0.1,0.1", "--disturb-skip", "aproach"]].concat(),
+    );
+    assert_clean_failure(&out, 1, "--disturb-skip: no primitive `aproach`");
+    assert!(!Path::new(env!("CARGO_MANIFEST_DIR")).join("unused-dataset").exists());
 }
 
 #[test]

@@ -266,16 +266,58 @@ fn the_same_seed_gives_the_same_trace() {
 
 #[test]
 fn steady_ticks_do_not_allocate() {
-    steady_ticks_allocate_nothing(false);
+    steady_ticks_allocate_nothing(false, None);
 }
 
 #[test]
 fn steady_ticks_with_the_trace_and_the_equivalent_action_do_not_allocate() {
-    steady_ticks_allocate_nothing(true);
+    steady_ticks_allocate_nothing(true, None);
 }
 
-/// `equivalent`: trace on, and a_eq computed against a `policy_insert` reference every tick.
-fn steady_ticks_allocate_nothing(equivalent: bool) {
+const AMPLITUDE: [f64; 6] = [3.0, 3.0, 2.0, 0.3, 0.3, 0.1];
+
+#[test]
+fn a_disturbance_moves_the_sent_wrench_not_the_equivalent_action_and_allocates_nothing() {
+    let calm = steady_ticks_allocate_nothing(true, None);
+    let disturbed = steady_ticks_allocate_nothing(
+        true,
+        Some(tacdiff_core::executor::DisturbanceSpec { amplitude: AMPLITUDE, period_s: 0.05, skip: vec![] }),
+    );
+    let mut peak = [0.0f64; 6];
+    for (c, d) in calm.iter().zip(&disturbed) {
+        // Same state every tick, so the undisturbed command is the same: so is its label.
+        assert_eq!(c.equivalent_action, d.equivalent_action, "t {}", c.time_s);
+        for j in 0..6 {
+            let push = d.wrench[j] - c.wrench[j];
+            assert!(push.abs() <= AMPLITUDE[j] + 1e-9, "t {} axis {j}: pushed {push}", c.time_s);
+            peak[j] = peak[j].max(push.abs());
+        }
+    }
+    assert!(peak.iter().all(|p| *p > 1e-3), "the sent wrench was disturbed on every axis: {peak:?}");
+}
+
+#[test]
+fn a_disturbance_skips_the_primitives_it_is_told_to() {
+    let calm = steady_ticks_allocate_nothing(true, None);
+    let skipped = steady_ticks_allocate_nothing(
+        true,
+        Some(tacdiff_core::executor::DisturbanceSpec {
+            amplitude: AMPLITUDE,
+            period_s: 0.05,
+            skip: vec!["policy_insert".into()],
+        }),
+    );
+    for (c, s) in calm.iter().zip(&skipped) {
+        assert_eq!(c.wrench, s.wrench, "t {}", c.time_s);
+    }
+}
+
+/// `equivalent`: trace on, and a_eq computed against a `policy_insert` reference every tick;
+/// `disturbance`: a random wrench added to what is sent. Returns the trace.
+fn steady_ticks_allocate_nothing(
+    equivalent: bool,
+    disturbance: Option<tacdiff_core::executor::DisturbanceSpec>,
+) -> Vec<tacdiff_core::executor::TraceRow> {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);
     // A reactive tree with a Rhai condition over a running primitive, plus the policy and filter.
@@ -290,6 +332,9 @@ fn steady_ticks_allocate_nothing(equivalent: bool) {
         let mut p = Params::defaults(f.params());
         p.set("depth_m", tacdiff_core::params::ParamValue::Scalar(0.4));
         exec.set_equivalent_reference(f.create(&p).expect("reference"));
+    }
+    if let Some(d) = disturbance {
+        exec.set_disturbance(d);
     }
     let mut state = RobotState::default();
     let mut model = RobotModel::default();
@@ -324,6 +369,7 @@ fn steady_ticks_allocate_nothing(equivalent: bool) {
         }
         assert!(rows.last().is_some_and(|r| r.feed_forward[2] > 1.0), "the policy pushed");
     }
+    exec.trace().rows.clone()
 }
 
 /// The point mass as if it were a real robot: `read` waits for the next 1 ms tick of a wall clock

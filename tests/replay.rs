@@ -282,3 +282,34 @@ fn the_replay_backend_refuses_what_it_cannot_play() {
     assert!(reason.contains("no episode of the dataset was recorded from seed 50"), "{reason}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_disturbed_collection_says_so_and_is_not_continued_with_another() {
+    let dir = scratch("disturbed");
+    let demos = dir.join("demos").display().to_string();
+    let collect = |amplitudes: &str| {
+        Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+            .args(["collect", "trees/tasks/point-mass-expert.yaml", "--episodes", "1", "--out", &demos])
+            .args(["--disturb", amplitudes, "--disturb-period", "0.1"])
+            .current_dir(root())
+            .env_remove("TACDIFF_PLUGIN_PATH")
+            .output()
+            .expect("tacdiff runs")
+    };
+    let out = collect("1,1,1,0.1,0.1,0.1");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let info: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("demos/meta/info.json")).expect("info"))
+            .expect("info json");
+    assert_eq!(info["tacdiff_disturbance"]["amplitude"][3], 0.1);
+    assert_eq!(info["tacdiff_disturbance"]["period_s"], 0.1);
+    assert_eq!(info["tacdiff_disturbance"]["skip"][0], "approach");
+    let out = collect("2,2,2,0.1,0.1,0.1");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "continued with another disturbance");
+    assert!(
+        err.contains("disturbance [1.0, 1.0, 1.0, 0.1, 0.1, 0.1] every 0.1 s, now disturbance [2.0"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -14,6 +14,7 @@ pub struct CollectArgs {
     pub set: Vec<String>,
     pub restart: bool,
     pub equivalent_for: Option<PathBuf>,
+    pub disturbance: Option<tacdiff_core::executor::DisturbanceSpec>,
 }
 
 /// Bytes in words (MB = 10^6 bytes).
@@ -49,6 +50,25 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
             e.spec.damping.map(|d| (d * 1e6).round() / 1e6)
         );
     }
+    if let Some(d) = &args.disturbance {
+        if let Some(unknown) = d.skip.iter().find(|n| registry.primitive(n).is_none()) {
+            return Err(format!(
+                "--disturb-skip: no primitive `{unknown}` (known: {})",
+                registry.names(tacdiff_core::plugin::PluginKind::Primitive).join(", ")
+            ));
+        }
+        if equivalent.is_none() {
+            eprintln!(
+                "warning: --disturb without --equivalent-for: the recorded `action` column holds the \
+                 primitive's feed-forward only, not the disturbance, so no column labels what was sent"
+            );
+        }
+        eprintln!(
+            "disturbing the executed command by up to {:?} (N, Nm; TCP frame), new target every {} s, \
+             except in {:?}",
+            d.amplitude, d.period_s, d.skip
+        );
+    }
     super::outputs::check_dir(&args.out, "--out")?;
     if args.restart {
         let removed = tacdiff_recorder::remove_dataset(&args.out).map_err(|e| e.to_string())?;
@@ -59,8 +79,13 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
             );
         }
     }
-    let options =
-        CollectOptions { episodes: args.episodes, jobs: args.jobs.max(1), equivalent, ..Default::default() };
+    let options = CollectOptions {
+        episodes: args.episodes,
+        jobs: args.jobs.max(1),
+        equivalent,
+        disturbance: args.disturbance,
+        ..Default::default()
+    };
     let bar = ProgressBar::new(args.episodes);
     bar.set_style(
         ProgressStyle::with_template("{spinner} episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}")

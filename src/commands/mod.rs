@@ -70,14 +70,40 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 out,
             })
         }
-        Command::Collect { task, episodes, out, jobs, mut set, seed, restart, equivalent_for } => {
+        Command::Collect {
+            task,
+            episodes,
+            out,
+            jobs,
+            mut set,
+            seed,
+            restart,
+            equivalent_for,
+            disturb,
+            disturb_period,
+            disturb_skip,
+        } => {
             // Demonstrations stay below the evaluation seeds the task files name.
             match seed {
                 Some(s) => set.push(format!("seed={s}")),
                 None if !set.iter().any(|s| s.trim_start().starts_with("seed=")) => set.push("seed=0".into()),
                 None => {}
             }
-            collect::run(collect::CollectArgs { task, episodes, out, jobs, set, restart, equivalent_for })
+            let disturbance = disturb.map(|amplitude| tacdiff_core::executor::DisturbanceSpec {
+                amplitude,
+                period_s: disturb_period,
+                skip: disturb_skip,
+            });
+            collect::run(collect::CollectArgs {
+                task,
+                episodes,
+                out,
+                jobs,
+                set,
+                restart,
+                equivalent_for,
+                disturbance,
+            })
         }
         Command::Experiment { action, config, out, jobs, shard, restart } => match action {
             Some(crate::cli::ExperimentCommand::Merge { dirs, out, restart }) => {

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 use tacdiff_core::command::{Command, FeedForward};
+use tacdiff_core::executor::DisturbanceSpec;
 use tacdiff_core::executor::{EndReason, Executor, Trace, TrialOutcome};
 use tacdiff_core::observation::Observation;
 use tacdiff_core::params::{ExprContext, Params};
@@ -116,6 +117,8 @@ pub struct CollectOptions {
     pub data_file_size_mb: f64,
     /// Record the `action.equivalent` column against this reference.
     pub equivalent: Option<EquivalentReference>,
+    /// Add this random wrench to the executed command (the labels stay undisturbed).
+    pub disturbance: Option<DisturbanceSpec>,
 }
 
 impl Default for CollectOptions {
@@ -126,6 +129,7 @@ impl Default for CollectOptions {
             task_label: None,
             data_file_size_mb: DATA_FILE_SIZE_MB,
             equivalent: None,
+            disturbance: None,
         }
     }
 }
@@ -211,6 +215,7 @@ pub fn identity_for(task: &LoadedTask, task_label: Option<&str>) -> DatasetIdent
         base_seed: task.spec.seed,
         fingerprint: format!("{h:016x}"),
         equivalent: None,
+        disturbance: None,
         schema_version: crate::schema::SCHEMA_VERSION,
     }
 }
@@ -227,10 +232,14 @@ struct CollectSink<'a> {
     base_seed: u64,
     stop: &'a AtomicBool,
     equivalent: Option<&'a EquivalentReference>,
+    disturbance: Option<&'a DisturbanceSpec>,
 }
 
 impl TrialSink for CollectSink<'_> {
     fn prepare(&self, exec: &mut Executor, registry: &Registry) -> std::result::Result<(), String> {
+        if let Some(d) = self.disturbance {
+            exec.set_disturbance(d.clone());
+        }
         let Some(eq) = self.equivalent else { return Ok(()) };
         let reference = registry
             .primitive(&eq.primitive)
@@ -281,6 +290,7 @@ where
     let started = Instant::now();
     let mut identity = identity_for(task, options.task_label.as_deref());
     identity.equivalent = options.equivalent.as_ref().map(|e| e.spec.clone());
+    identity.disturbance = options.disturbance.clone();
     let meta = DatasetMeta { identity, data_file_size_mb: options.data_file_size_mb };
     let mut writer = LeRobotWriter::open(out_dir, meta)?;
     let resume = writer.resume_info().clone();
@@ -298,7 +308,14 @@ where
     let mut stopped = false;
     let trial_jobs: Vec<TrialJob> =
         (first..target).map(|k| TrialJob::plain(0, base_seed.wrapping_add(k))).collect();
-    let sink = CollectSink { tx, first, base_seed, stop: &stop, equivalent: options.equivalent.as_ref() };
+    let sink = CollectSink {
+        tx,
+        first,
+        base_seed,
+        stop: &stop,
+        equivalent: options.equivalent.as_ref(),
+        disturbance: options.disturbance.as_ref(),
+    };
     std::thread::scope(|s| {
         if first < target {
             let failures = sink.tx.clone();

@@ -33,6 +33,8 @@ pub const SCHEMA_VERSION: u64 = 3;
 /// Key of `meta/info.json` describing the `action.equivalent` column (policy tree, primitive,
 /// its stiffness and damping); absent when the dataset has no such column.
 pub const EQUIVALENT_KEY: &str = "tacdiff_equivalent";
+/// The `meta/info.json` entry naming the disturbance added while recording (`collect --disturb`).
+pub const DISTURBANCE_KEY: &str = "tacdiff_disturbance";
 
 /// Names of the 18 observation values, in the reference order.
 pub const OBSERVATION_NAMES: [&str; OBSERVATION_LEN] = [

@@ -78,6 +78,10 @@ pub struct DatasetIdentity {
     /// footers of datasets written before it, which read as `None`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub equivalent: Option<EquivalentSpec>,
+    /// The random wrench added to the executed command while recording (`collect --disturb`);
+    /// `None`: none. The `action.equivalent` labels are the undisturbed command.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbance: Option<tacdiff_core::executor::DisturbanceSpec>,
     /// The schema version of the data files ([`schema::SCHEMA_VERSION`]): a dataset of an older
     /// version (whose footers lack this field, read as 2) is not continued with newer columns.
     #[serde(default = "schema_version_before_it_was_stored")]
@@ -120,6 +124,14 @@ impl DatasetIdentity {
                 })
             };
             d.push(format!("{}, now {}", words(&self.equivalent), words(&now.equivalent)));
+        }
+        if self.disturbance != now.disturbance {
+            let words = |d: &Option<tacdiff_core::executor::DisturbanceSpec>| {
+                d.as_ref().map_or("no disturbance".to_string(), |d| {
+                    format!("disturbance {:?} every {} s", d.amplitude, d.period_s)
+                })
+            };
+            d.push(format!("{}, now {}", words(&self.disturbance), words(&now.disturbance)));
         }
         d.join("; ")
     }
@@ -882,6 +894,9 @@ impl LeRobotWriter {
         let mut info = info;
         if let (Some(eq), Some(m)) = (&self.meta.identity.equivalent, info.as_object_mut()) {
             m.insert(schema::EQUIVALENT_KEY.to_string(), serde_json::to_value(eq).map_err(json(&meta_dir))?);
+        }
+        if let (Some(d), Some(m)) = (&self.meta.identity.disturbance, info.as_object_mut()) {
+            m.insert(schema::DISTURBANCE_KEY.to_string(), serde_json::to_value(d).map_err(json(&meta_dir))?);
         }
         // Statistics over all stored episodes.
         let mut stats = serde_json::Map::new();

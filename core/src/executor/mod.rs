@@ -11,12 +11,14 @@
 //! torques. A trip, a fault or an error inside the trial starts the one defined stop (hold the
 //! pose, ramp the feed-forward to zero), after which the trial ends with the named reason.
 
+mod disturbance;
 mod end;
 mod policy_runner;
 mod policy_worker;
 mod slot;
 mod trace;
 
+pub use disturbance::DisturbanceSpec;
 pub use end::{EndContext, EndReason};
 pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
 pub use policy_worker::{CallError, PolicyWorker};
@@ -37,6 +39,7 @@ use crate::spatial::{Damping, JointVector, Pose, Stiffness, Wrench, damping_for,
 use crate::success::{SuccessSpec, depth, goal_error};
 use crate::timing::TickTimer;
 use crate::tree::TreeRuntime;
+use disturbance::Disturbance;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -106,6 +109,7 @@ pub struct Executor {
     loop_state: LoopState,
     trace: Trace,
     equivalent: Option<Equivalent>,
+    disturbance: Option<Disturbance>,
     /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
     /// moves onto its thread.
     policy_needs_real_time: bool,
@@ -259,6 +263,7 @@ impl Executor {
             loop_state,
             trace,
             equivalent: None,
+            disturbance: None,
             policy_needs_real_time,
         }
     }
@@ -277,6 +282,14 @@ impl Executor {
             command: Command::hold(Pose::identity()),
             started: false,
         });
+    }
+
+    /// Adds a random wrench to the executed command in every later trial, while the primitives
+    /// it does not skip are active (see [`DisturbanceSpec`]); seeded by each trial's world
+    /// seed. The equivalent action is computed before it is added, so it stays the label of
+    /// the undisturbed command. For recording demonstrations, not for evaluation.
+    pub fn set_disturbance(&mut self, spec: DisturbanceSpec) {
+        self.disturbance = Some(Disturbance::new(spec, &self.tree));
     }
 
     /// The trace of the last trial (empty unless `record_trace`).
@@ -305,6 +318,9 @@ impl Executor {
         self.trace.clear();
         if let Some(eq) = self.equivalent.as_mut() {
             eq.started = false;
+        }
+        if let Some(d) = self.disturbance.as_mut() {
+            d.reset(seed);
         }
         self.filter.reset(&Wrench::zeros());
         let simulated = self.driver.info().simulated;
@@ -662,6 +678,18 @@ impl Executor {
             // exactly as the law computed it.
             f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
         }
+        // a_eq labels the command before the disturbance (the expert's intent, not the push).
+        let f_intended = f_base;
+        if ls.stop.is_none()
+            && let Some(d) = self.disturbance.as_mut()
+        {
+            let push = d.sample(time_s, self.tree.active_leaf());
+            if push != Wrench::zeros() {
+                wrench_tcp += push;
+                ls.monitor.saturate(&mut wrench_tcp);
+                f_base = rotate6(r_tcp.matrix(), &wrench_tcp);
+            }
+        }
         let equivalent_action = match self.equivalent.as_mut() {
             None => None,
             Some(eq) => {
@@ -687,7 +715,7 @@ impl Executor {
                             feed_forward: &Wrench::zeros(),
                             add_gravity: ls.add_gravity,
                         });
-                        Some(rotate6(&r_tcp.matrix().transpose(), &(f_base - f_ref)).into())
+                        Some(rotate6(&r_tcp.matrix().transpose(), &(f_intended - f_ref)).into())
                     }
                     Err(e) => {
                         // A reference that cannot say its command ends the trial; its row holds
