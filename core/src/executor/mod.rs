@@ -21,7 +21,7 @@ pub use end::{EndContext, EndReason};
 pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
 pub use policy_worker::{CallError, PolicyWorker};
 pub use slot::SeqSlot;
-pub use trace::{Trace, TraceRow};
+pub use trace::{Trace, TraceRow, TraceStatus};
 
 use crate::command::{Command, FeedForward};
 use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
@@ -222,6 +222,7 @@ impl Executor {
         let ticks = (config.time_limit_s / info.period_s).ceil() as usize + stop_ticks + 2;
         let mut trace = Trace::with_capacity(if config.record_trace { ticks } else { 0 });
         trace.leaf_labels = tree.leaf_labels();
+        trace.node_labels = tree.def().nodes.iter().map(|n| (n.label.clone(), node_location(n))).collect();
         let loop_state = LoopState {
             state: RobotState::default(),
             model: RobotModel::default(),
@@ -437,6 +438,7 @@ impl Executor {
             }
         }
         self.driver.finish_trial();
+        self.trace.statuses_dropped += self.tree.status_changes_dropped();
         let ls = &mut self.loop_state;
         if let Some(rt) = ls.realtime_policy.take() {
             self.policy = rt.stop();
@@ -445,10 +447,7 @@ impl Executor {
         let node = last_leaf.and_then(|(leaf, _)| self.tree.leaf_node(leaf));
         let context = EndContext {
             node: node.map(|n| n.label.clone()),
-            node_path: node.map(|n| {
-                let file = n.source.file().file_name().map(|f| f.to_string_lossy().into_owned());
-                format!("{} {}", file.unwrap_or_default(), n.path)
-            }),
+            node_path: node.map(node_location),
             phase: last_leaf.map(|(_, p)| p.to_string()).filter(|p| !p.is_empty()),
             time_limit_s: self.config.time_limit_s,
         };
@@ -556,7 +555,8 @@ impl Executor {
             Self::begin_stop(ls, trip_reason(t));
         }
         let mut tree_status = Status::Running;
-        if ls.stop.is_none() {
+        let tree_ticked = ls.stop.is_none();
+        if tree_ticked {
             // Tree.
             let ctx = TickContext {
                 time_s,
@@ -703,6 +703,11 @@ impl Executor {
         ls.tau_prev = tau;
         if self.config.record_trace {
             let p = ls.state.pose.translation.vector;
+            let row = self.trace.rows.len() as u32;
+            for c in self.tree.status_changes().iter().filter(|_| tree_ticked) {
+                self.trace.push_status(TraceStatus { row, node: c.node, status: c.status });
+            }
+            let k = &ls.command.stiffness;
             self.trace.push(TraceRow {
                 time_s,
                 observation: obs.0,
@@ -714,6 +719,7 @@ impl Executor {
                 depth_m,
                 position_m: [p.x, p.y, p.z],
                 hole_pose: ls.poses.current().0,
+                stiffness: [k[(0, 0)], k[(1, 1)], k[(2, 2)], k[(3, 3)], k[(4, 4)], k[(5, 5)]],
                 equivalent_action,
             });
         }
@@ -726,6 +732,13 @@ impl Executor {
         }
         TickResult { tau, tree_status, end }
     }
+}
+
+/// A node's file name and key path there (`approach-contact.yaml root.sequence[1]`): key paths
+/// alone repeat across subtree files.
+fn node_location(n: &crate::tree::NodeDef) -> String {
+    let file = n.source.file().file_name().map(|f| f.to_string_lossy().into_owned());
+    format!("{} {}", file.unwrap_or_default(), n.path)
 }
 
 /// How a driver error ends a trial: the robot's own stop as a fault naming the robot's reason,

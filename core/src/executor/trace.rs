@@ -1,6 +1,7 @@
 //! A preallocated per-tick trace of one trial: what the recorder writes to disk and plots draw.
 
 use crate::observation::OBSERVATION_LEN;
+use crate::primitive::Status;
 
 /// One control tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -26,11 +27,25 @@ pub struct TraceRow {
     pub position_m: [f64; 3],
     /// TCP pose in the nominal hole frame: position [m], rotation vector [rad].
     pub hole_pose: [f64; 6],
+    /// Diagonal of the commanded stiffness K, in the frame of the set-point: [N/m] x3,
+    /// [Nm/rad] x3.
+    pub stiffness: [f64; 6],
     /// The equivalent action a_eq, TCP frame [N, Nm], when the executor has a reference
     /// ([`super::Executor::set_equivalent_reference`]): the feed-forward under which the
     /// reference primitive's own spring-damper sends this tick's commanded wrench. NaN where
     /// the reference failed.
     pub equivalent_action: Option<[f64; 6]>,
+}
+
+/// A tree node's status changed on a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TraceStatus {
+    /// Index of the row (tick) it happened on, into [`Trace::rows`].
+    pub row: u32,
+    /// The node, an index into [`Trace::node_labels`].
+    pub node: u32,
+    /// Its new status; `None` when it was halted.
+    pub status: Option<Status>,
 }
 
 /// All rows of a trial. Capacity is reserved before the loop; `push` never reallocates and
@@ -43,12 +58,26 @@ pub struct Trace {
     pub leaf_labels: Vec<String>,
     /// Rows that did not fit.
     pub dropped: u64,
+    /// The tree's node status changes, in tick order (capacity reserved like the rows').
+    pub statuses: Vec<TraceStatus>,
+    /// Label and place (`approach-contact.yaml root.sequence[1]`) of every tree node, by node
+    /// index.
+    pub node_labels: Vec<(String, String)>,
+    /// Status changes that did not fit (the trace's or the tree's fixed room).
+    pub statuses_dropped: u64,
 }
 
 impl Trace {
     /// A trace with room for `ticks` rows.
     pub fn with_capacity(ticks: usize) -> Self {
-        Self { rows: Vec::with_capacity(ticks), leaf_labels: Vec::new(), dropped: 0 }
+        Self {
+            rows: Vec::with_capacity(ticks),
+            leaf_labels: Vec::new(),
+            dropped: 0,
+            statuses: Vec::with_capacity(ticks),
+            node_labels: Vec::new(),
+            statuses_dropped: 0,
+        }
     }
 
     /// Adds a row without reallocating.
@@ -60,10 +89,21 @@ impl Trace {
         }
     }
 
+    /// Adds a status change without reallocating.
+    pub fn push_status(&mut self, change: TraceStatus) {
+        if self.statuses.len() < self.statuses.capacity() {
+            self.statuses.push(change);
+        } else {
+            self.statuses_dropped += 1;
+        }
+    }
+
     /// Empties it, keeping its capacity.
     pub fn clear(&mut self) {
         self.rows.clear();
         self.dropped = 0;
+        self.statuses.clear();
+        self.statuses_dropped = 0;
     }
 
     /// Label of a row's primitive (`hold` when the executor held).

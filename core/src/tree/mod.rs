@@ -5,9 +5,11 @@ pub mod dot;
 pub mod load;
 pub mod runtime;
 pub mod spec;
+mod status_log;
 
 pub use load::{NodeDef, NodeKind, TreeDef, load_tree};
 pub use runtime::{TreeRuntime, TreeTick};
+pub use status_log::StatusChange;
 
 #[cfg(test)]
 mod tests;

@@ -15,6 +15,7 @@
 
 use super::load::{NodeKind, TreeDef};
 use super::spec::ParallelPolicy;
+use super::status_log::{StatusChange, StatusLog};
 use crate::command::Command;
 use crate::diag::{Diagnostic, Diagnostics};
 use crate::plugin::{PluginKind, Registry, contain, create_checked};
@@ -63,6 +64,7 @@ pub struct TreeRuntime {
     finished: Option<Status>,
     writer: Option<u32>,
     error: Option<Diagnostic>,
+    statuses: StatusLog,
 }
 
 fn to_bonsai(s: Status) -> bonsai_bt::Status {
@@ -218,6 +220,7 @@ impl TreeRuntime {
         let Builder { rt_segments, segment_leaves, leaves, primitives, conditions, diags, .. } = b;
         diags.into_result()?;
         let _ = PluginKind::Primitive;
+        let statuses = StatusLog::new(def.nodes.len());
         Ok(Self {
             def,
             segments: rt_segments,
@@ -229,6 +232,7 @@ impl TreeRuntime {
             finished: None,
             writer: None,
             error: None,
+            statuses,
         })
     }
 
@@ -256,6 +260,7 @@ impl TreeRuntime {
         self.finished = None;
         self.writer = None;
         self.error = None;
+        self.statuses.reset();
     }
 
     /// Label of the primitive that wrote the command in the last cycle.
@@ -288,6 +293,16 @@ impl TreeRuntime {
         self.leaves.iter().map(|l| self.def.nodes[l.node].label.clone()).collect()
     }
 
+    /// The nodes whose status the last cycle changed (allocation-free; see [`StatusChange`]).
+    pub fn status_changes(&self) -> &[StatusChange] {
+        self.statuses.changes()
+    }
+
+    /// Status changes that did not fit the fixed log since the trial began.
+    pub fn status_changes_dropped(&self) -> u64 {
+        self.statuses.dropped()
+    }
+
     /// Whether the root has finished, and how.
     pub fn finished(&self) -> Option<Status> {
         self.finished
@@ -296,6 +311,7 @@ impl TreeRuntime {
     /// One cycle. On a primitive or script error the tree stops with that error (located at
     /// the node that failed).
     pub fn tick(&mut self, ctx: &TickContext<'_>, command: &mut Command) -> Result<TreeTick, Diagnostic> {
+        self.statuses.begin_cycle();
         if let Some(status) = self.finished {
             return Ok(TreeTick { status, wrote_command: false });
         }
@@ -303,6 +319,7 @@ impl TreeRuntime {
         self.writer = None;
         let status = self.tick_segment(0, ctx, command);
         self.halt_untouched();
+        self.statuses.note(self.def.root, Some(status));
         if let Some(e) = self.error.take() {
             self.finished = Some(Status::Failure);
             self.halt_all();
@@ -318,9 +335,11 @@ impl TreeRuntime {
         let l = &mut self.leaves[id];
         if l.active {
             l.active = false;
+            let node = l.node;
             if let LeafKind::Primitive(i) = l.kind {
                 self.primitives[i].halt();
             }
+            self.statuses.note(node, None);
         }
     }
 
@@ -456,6 +475,7 @@ impl TreeRuntime {
             }
         };
         self.leaves[id].active = status == Status::Running;
+        self.statuses.note(self.leaves[id].node, Some(status));
         status
     }
 }

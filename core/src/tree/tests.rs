@@ -360,3 +360,40 @@ fn nodes_nest_at_most_256_deep() {
     assert!(e.contains("the tree nests more than 256 nodes deep"), "{e}");
     assert!(load_files(&files[20..]).is_ok());
 }
+
+#[test]
+fn status_changes_report_each_change_once_and_a_halt_as_idle() {
+    // The condition holds for t < 2.5 ms (cycles 1-3) and fails in cycle 4, which halts `a`.
+    let yaml = format!(
+        "root:\n  reactive_sequence:\n    - condition: \"time() < 0.0025\"\n    - {}\n",
+        probe("a", -1, true)
+    );
+    let mut h = harness(&yaml);
+    let mut seen = Vec::new();
+    for _ in 0..6 {
+        let (s, _) = h.tick();
+        let def = h.tree.def();
+        for c in h.tree.status_changes() {
+            let n = &def.nodes[c.node as usize];
+            seen.push(format!("{} {} {:?}", h.cycle, n.path, c.status));
+        }
+        if s != Status::Running {
+            break;
+        }
+    }
+    assert_eq!(
+        seen,
+        [
+            "1 root.reactive_sequence[0] Some(Success)",
+            "1 root.reactive_sequence[1] Some(Running)",
+            "1 root Some(Running)",
+            "4 root.reactive_sequence[0] Some(Failure)",
+            "4 root.reactive_sequence[1] None",
+            "4 root Some(Failure)",
+        ]
+    );
+    // A finished tree ticks no node: nothing changes.
+    h.tick();
+    assert!(h.tree.status_changes().is_empty());
+    assert_eq!(h.tree.status_changes_dropped(), 0);
+}
