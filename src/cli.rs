@@ -105,6 +105,17 @@ pub enum Command {
         /// Print a JSON summary instead of the table.
         #[arg(long)]
         json: bool,
+        /// Write a Rerun recording of each trial (FILE-seed-S.rrd when there are several): the
+        /// TCP, peg and hole in 3D, the wrenches as arrows and time series, depth, stiffness,
+        /// the active primitive and every tree node's status. Open it with `rerun FILE.rrd`
+        /// (from .runtime/rerun/venv, made by `.ci/setup`); see doc/rerun.md.
+        #[arg(long, value_name = "FILE.rrd", conflicts_with = "rerun_connect")]
+        rerun: Option<PathBuf>,
+        /// Send each trial's recording, when the trial ends, to a running Rerun viewer:
+        /// HOST:PORT (a viewer started with `rerun` listens on 127.0.0.1:9876) or a
+        /// rerun+http:// URL.
+        #[arg(long, value_name = "ADDR")]
+        rerun_connect: Option<String>,
     },
     /// Tune the expert's parameters by CMA-ES over seeded trials; cost time/15 on success,
     /// 1 + pose error on failure. The search space follows the tree: an `expert_insert` action
@@ -470,6 +481,25 @@ pub enum DatasetCommand {
         /// Output PNG (default: episode-K.png).
         #[arg(short, long)]
         out: Option<PathBuf>,
+    },
+    /// Turn one episode into a Rerun recording (open it with `rerun FILE.rrd`).
+    ///
+    /// The recording holds the TCP's path in the hole frame, the external and internal wrench,
+    /// the twist and the action (arrows and time series), the primitive and phase as a state
+    /// time line; doc/rerun.md lists the entity paths. Example:
+    ///   tacdiff dataset view out/cuboid-demos --episode 3 --rerun episode-3.rrd
+    View {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// Episode number.
+        #[arg(long)]
+        episode: u64,
+        /// Output .rrd file (default: episode-K.rrd).
+        #[arg(long, value_name = "FILE.rrd", conflicts_with = "rerun_connect")]
+        rerun: Option<PathBuf>,
+        /// Send it to a running Rerun viewer instead: HOST:PORT or a rerun+http:// URL.
+        #[arg(long, value_name = "ADDR")]
+        rerun_connect: Option<String>,
     },
     /// Summarise a dataset: episodes, success rate, frames, files, size, features.
     Info {

@@ -2,6 +2,7 @@
 
 mod collect;
 mod dataset;
+mod dataset_view;
 mod denoise;
 mod experiment;
 mod model;
@@ -9,6 +10,7 @@ mod optimize;
 mod outputs;
 mod plugins;
 mod reference;
+mod rerun;
 mod robot;
 mod run;
 mod serve;
@@ -54,8 +56,9 @@ pub fn load_task_with(
 pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
     match cmd {
         Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
-        Command::Run { task, trials, seed, set, jobs, trace, json } => {
-            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json })
+        Command::Run { task, trials, seed, set, jobs, trace, json, rerun, rerun_connect } => {
+            let rerun = rerun::Sink::from_flags(rerun, rerun_connect);
+            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json, rerun })
         }
         Command::Optimize { task, set, generations, population, seeds, base_seed, jobs, sigma, out } => {
             optimize::run(optimize::OptimizeArgs {
@@ -91,6 +94,11 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 dataset::plot(&dir, episode, out.as_deref())
             }
             crate::cli::DatasetCommand::Info { dir, json, episodes } => dataset::info(&dir, json, episodes),
+            crate::cli::DatasetCommand::View { dir, episode, rerun: file, rerun_connect } => {
+                let sink = rerun::Sink::from_flags(file, rerun_connect)
+                    .unwrap_or_else(|| rerun::Sink::File(format!("episode-{episode}.rrd").into()));
+                dataset_view::view(&dir, episode, &sink)
+            }
         },
         Command::Bench { what } => match what {
             crate::cli::BenchCommand::Inference { seconds, all_variants, json } => {

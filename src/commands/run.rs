@@ -22,6 +22,7 @@ pub struct RunArgs {
     pub jobs: usize,
     pub trace: Option<PathBuf>,
     pub json: bool,
+    pub rerun: Option<super::rerun::Sink>,
 }
 
 fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf> {
@@ -42,7 +43,8 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
     // base-frame position.
     writeln!(
         f,
-        ",depth_m,x_m,y_m,z_m,hole_x_m,hole_y_m,hole_z_m,hole_rx_rad,hole_ry_rad,hole_rz_rad,primitive,phase"
+        ",depth_m,x_m,y_m,z_m,hole_x_m,hole_y_m,hole_z_m,hole_rx_rad,hole_ry_rad,hole_rz_rad,\
+         k_x_n_per_m,k_y_n_per_m,k_z_n_per_m,k_rx_nm_per_rad,k_ry_nm_per_rad,k_rz_nm_per_rad,primitive,phase"
     )?;
     for r in &trace.rows {
         write!(f, "{:.4}", r.time_s)?;
@@ -54,7 +56,7 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
             ",{:.6e},{:.6e},{:.6e},{:.6e}",
             r.depth_m, r.position_m[0], r.position_m[1], r.position_m[2]
         )?;
-        for v in &r.hole_pose {
+        for v in r.hole_pose.iter().chain(&r.stiffness) {
             write!(f, ",{v:.6e}")?;
         }
         writeln!(f, ",{},{}", trace.label(r), trace.phase_label(r))?;
@@ -65,12 +67,66 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
 struct Collected {
     outcomes: Vec<TrialOutcome>,
     errors: Vec<String>,
+    recordings: Vec<String>,
+}
+
+/// What `--rerun` / `--rerun-connect` needs for each trial's recording.
+struct RerunJob<'a> {
+    python: PathBuf,
+    sink: super::rerun::Sink,
+    task: &'a LoadedTask,
+    object: Option<serde_json::Value>,
+}
+
+impl RerunJob<'_> {
+    fn record(&self, seed: u64, o: &TrialOutcome, exec: &Executor, several: bool) -> Result<String, String> {
+        let scratch = super::rerun::Scratch::new(&seed.to_string())?;
+        let trace = exec.trace();
+        let csv =
+            write_trace(&scratch.0, seed, trace).map_err(|e| format!("{}: {e}", scratch.0.display()))?;
+        let offset = self.task.hole.inverse() * o.judged_hole;
+        let (t, r) = (offset.translation.vector, offset.rotation.scaled_axis());
+        let name = self.task.spec.name.clone().unwrap_or_else(|| self.task.path.display().to_string());
+        let status = |s: Option<tacdiff_core::primitive::Status>| match s {
+            None => serde_json::Value::Null,
+            Some(tacdiff_core::primitive::Status::Running) => "running".into(),
+            Some(tacdiff_core::primitive::Status::Success) => "success".into(),
+            Some(tacdiff_core::primitive::Status::Failure) => "failure".into(),
+        };
+        let statuses: Vec<_> = trace
+            .statuses
+            .iter()
+            .map(|c| serde_json::json!({"row": c.row, "node": c.node, "status": status(c.status)}))
+            .collect();
+        let summary = format!(
+            "# {name}, seed {seed}\n\n{} after {:.3} s, depth {:.2} mm: {}\n\n\
+             {} ticks; {} rows and {} node status changes did not fit the trace.\n",
+            if o.success { "Success" } else { "Failure" },
+            o.time_s,
+            o.depth_m * 1e3,
+            o.end_text(),
+            trace.rows.len(),
+            trace.dropped,
+            trace.statuses_dropped,
+        );
+        let meta = serde_json::json!({
+            "recording_id": format!("{name}-seed-{seed}"),
+            "name": format!("{name}, seed {seed}"),
+            "object": self.object,
+            "hole_offset": [t.x, t.y, t.z, r.x, r.y, r.z],
+            "nodes": trace.node_labels,
+            "statuses": statuses,
+            "summary": summary,
+        });
+        super::rerun::convert(&self.python, &csv, &meta, &self.sink.for_seed(seed, several), &scratch)
+    }
 }
 
 /// Collects `tacdiff run`'s trials: writes each trace, counts successes for the bar.
 struct RunSink<'a> {
     seeds: &'a [u64],
     trace_dir: Option<&'a Path>,
+    rerun: Option<&'a RerunJob<'a>>,
     bar: &'a ProgressBar,
     collected: Mutex<Collected>,
     successes: AtomicUsize,
@@ -95,6 +151,12 @@ impl TrialSink for RunSink<'_> {
         {
             lock(&self.collected).errors.push(format!("trace of seed {seed}: {e}"));
         }
+        if let Some(job) = self.rerun {
+            match job.record(seed, &o, exec, self.seeds.len() > 1) {
+                Ok(line) => lock(&self.collected).recordings.push(line),
+                Err(e) => lock(&self.collected).errors.push(format!("seed {seed}: {e}")),
+            }
+        }
         if o.success {
             self.successes.fetch_add(1, Ordering::Relaxed);
         }
@@ -115,18 +177,21 @@ fn run_trials(
     seeds: &[u64],
     jobs: usize,
     trace_dir: Option<&Path>,
+    rerun: Option<&RerunJob<'_>>,
     bar: &ProgressBar,
 ) -> Result<Collected, String> {
     let sink = RunSink {
         seeds,
         trace_dir,
+        rerun,
         bar,
-        collected: Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new() }),
+        collected: Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new(), recordings: Vec::new() }),
         successes: AtomicUsize::new(0),
     };
     let trial_jobs: Vec<TrialJob> = seeds.iter().map(|&s| TrialJob::plain(0, s)).collect();
     let registry = || crate::registry::registry().0;
-    tacdiff_core::runner::run_trials(&[task], &registry, &trial_jobs, jobs, trace_dir.is_some(), &sink)
+    let record_trace = trace_dir.is_some() || rerun.is_some();
+    tacdiff_core::runner::run_trials(&[task], &registry, &trial_jobs, jobs, record_trace, &sink)
         .map_err(|e| e.to_string())?;
     let mut c = sink.collected.into_inner().unwrap_or_else(|p| p.into_inner());
     c.outcomes.sort_by_key(|o| o.seed);
@@ -156,6 +221,21 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     if let Some(d) = &trace_dir {
         super::outputs::check_dir(d, if args.trace.is_some() { "--trace" } else { "record.out" })?;
     }
+    let rerun = match &args.rerun {
+        None => None,
+        Some(sink) => {
+            if let super::rerun::Sink::File(p) = sink {
+                super::outputs::check_file(p, "--rerun")?;
+            }
+            let object = match &task.object_file {
+                None => None,
+                Some(f) => Some(super::rerun::object_json(
+                    &tacdiff_driver_mujoco::ObjectSpec::from_file(f).map_err(|e| e.to_string())?,
+                )),
+            };
+            Some(RerunJob { python: super::rerun::find_python()?, sink: sink.clone(), task: &task, object })
+        }
+    };
     let bar = ProgressBar::new(trials as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -174,7 +254,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
                 b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
             }
         });
-        let r = run_trials(&task, &seeds, args.jobs, trace_dir.as_deref(), &bar);
+        let r = run_trials(&task, &seeds, args.jobs, trace_dir.as_deref(), rerun.as_ref(), &bar);
         bar.finish_and_clear();
         let _ = watcher.join();
         r
@@ -225,6 +305,7 @@ fn summarise(
             "real_time_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
             "tick_compute_ns": {"median": timer.quantile_ns(0.5), "p99": timer.quantile_ns(0.99), "max": timer.max_ns(), "overruns": timer.overruns(), "ticks": timer.count()},
             "errors": c.errors,
+            "recordings": c.recordings,
             "results": results,
         });
         println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
@@ -260,6 +341,9 @@ fn summarise(
         );
         if let Some(d) = trace_dir {
             println!("traces in {}", d.display());
+        }
+        for r in &c.recordings {
+            println!("recording {r}");
         }
         for e in &c.errors {
             eprintln!("error: {e}");
