@@ -233,11 +233,22 @@ fn a_dataset_episode_recording_holds_its_frames() {
 fn rerun_connect_sends_each_trial_to_a_running_viewer() {
     let Some(py) = python() else { return };
     let dir = scratch("rerun", "connect");
-    // The wheel's `rerun` as a gRPC server that saves what it receives (no window, no GPU).
+    // The wheel's viewer binary as a gRPC server that saves what it receives (no window, no
+    // GPU). The binary itself, not the venv's `rerun` script, which would leave it running
+    // when killed.
+    let bin = Command::new(&py)
+        .args([
+            "-c",
+            "import os, rerun_cli; print(os.path.join(os.path.dirname(rerun_cli.__file__), 'rerun'))",
+        ])
+        .output()
+        .expect("python runs");
+    let bin = PathBuf::from(text(&bin.stdout).trim());
+    assert!(bin.is_file(), "no viewer binary at {}", bin.display());
     let port =
         std::net::TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr()).expect("a free port").port();
     let saved = dir.join("received.rrd");
-    let mut server = Command::new(py.with_file_name("rerun"))
+    let mut server = Command::new(&bin)
         .args(["--port", &port.to_string(), "--save"])
         .arg(&saved)
         .stdout(std::process::Stdio::null())

@@ -25,7 +25,11 @@ def main():
     args = ap.parse_args()
     from rerun.experimental import ViewerClient
 
-    viewer = os.path.join(os.path.dirname(sys.executable), "rerun")
+    import rerun_cli
+
+    # The viewer binary itself: the venv's `rerun` script starts it as a child, which would
+    # outlive a terminated script.
+    viewer = os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
     cmd = [viewer, "--headless", "--port", str(args.port), "--window-size", args.size, args.rrd]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:

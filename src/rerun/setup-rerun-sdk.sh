@@ -5,14 +5,15 @@
 # the recorder's read-back venv. Idempotent: does nothing when that version already imports.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-venv="$root/.runtime/rerun/venv"
+mkdir -p "$root/.runtime/rerun"
+# The physical path: the venv's scripts name their Python by it, and .runtime may be a link.
+venv="$(cd "$root/.runtime/rerun" && pwd -P)/venv"
 version="0.36.3"
 if [ -x "$venv/bin/python" ] \
     && "$venv/bin/python" -c "import importlib.metadata as m, sys; import rerun; sys.exit(m.version('rerun-sdk') != '$version')" 2>/dev/null; then
     echo "rerun-sdk $version ready in $venv"
     exit 0
 fi
-mkdir -p "$root/.runtime/rerun"
 python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet "rerun-sdk==$version"

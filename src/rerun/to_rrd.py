@@ -142,7 +142,7 @@ def log_scene(rr, rec, meta):
     verts, tris = prism_mesh(obj["peg"], -obj["length_m"], 0.0)
     rec.log(
         "world/tcp/peg",
-        rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=[230, 150, 60, 255]),
+        rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, albedo_factor=[230, 150, 60, 140]),
         static=True,
     )
 
@@ -199,7 +199,7 @@ def main():
                     name="peg and hole (nominal hole frame)",
                     # From above and to the side of the hole: z points into the hole.
                     eye_controls=rrb.EyeControls3D(
-                        position=[0.16, -0.16, -0.11], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0]
+                        position=[0.07, -0.07, -0.05], look_target=[0.0, 0.0, 0.0], eye_up=[0.0, 0.0, -1.0]
                     ),
                 ),
                 rrb.StateTimelineView(origin="tree", name="tree"),
