@@ -77,7 +77,9 @@ fn a_trial_recording_holds_the_scene_the_wrenches_and_the_tree_of_its_trace() {
     let num = |r: usize, n: &str| csv[r][col(n)].parse::<f64>().expect("number");
 
     let v = read_back(&py, &rrd, &[]);
-    assert_eq!(v["recordings"][0], format!("cuboid-expert-seed-{seed}"));
+    // The id carries a stamp of the run, so that the viewer keeps two runs apart.
+    let id = v["recordings"][0].as_str().unwrap_or("");
+    assert!(id.starts_with(&format!("cuboid-expert-seed-{seed}-")), "{id}");
     for e in [
         "/world/tcp",
         "/world/tcp/f_ext",
@@ -176,7 +178,8 @@ fn several_trials_get_one_recording_each_with_the_seed_in_its_name() {
     for seed in [5, 6] {
         let f = dir.join(format!("pm-seed-{seed}.rrd"));
         let v = read_back(&py, &f, &[]);
-        assert_eq!(v["recordings"][0], format!("point-mass-expert-seed-{seed}"));
+        let id = v["recordings"][0].as_str().unwrap_or("");
+        assert!(id.starts_with(&format!("point-mass-expert-seed-{seed}-")), "{id}");
         // The point-mass task names no object: the TCP and its wrenches, no peg.
         assert_eq!(rows(&v, "/world/tcp").len(), 50, "{}", f.display());
         assert!(v["entities"].get("/world/tcp/peg").is_none());
@@ -279,7 +282,12 @@ fn rerun_connect_sends_each_trial_to_a_running_viewer() {
     let out = out.expect("the server listened");
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v = read_back(&py, &saved, &[]);
-    assert_eq!(v["recordings"], serde_json::json!(["point-mass-expert-seed-0", "point-mass-expert-seed-1"]));
+    let ids: Vec<&str> =
+        v["recordings"].as_array().map(|a| a.iter().filter_map(Value::as_str).collect()).unwrap_or_default();
+    assert_eq!(ids.len(), 2, "{ids:?}");
+    for (id, seed) in ids.iter().zip([0, 1]) {
+        assert!(id.starts_with(&format!("point-mass-expert-seed-{seed}-")), "{ids:?}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -70,7 +70,7 @@ pub fn view(dir: &Path, episode: u64, sink: &Sink) -> Result<std::process::ExitC
     let outcome = if frames.success { "success" } else { "failure" };
     let seed = frames.seed.map_or_else(|| "-".to_string(), |s| s.to_string());
     let meta = serde_json::json!({
-        "recording_id": format!("{name}-episode-{episode}"),
+        "recording_id": format!("{name}-episode-{episode}-{}", super::rerun::run_stamp()),
         "name": format!("{name}, episode {episode}"),
         "summary": format!(
             "# {name}, episode {episode}\n\nDataset {}; seed {seed}; {outcome}; {} frames.\n",

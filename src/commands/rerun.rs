@@ -93,6 +93,13 @@ pub fn find_python() -> Result<PathBuf, String> {
     ))
 }
 
+/// A stamp for recording ids: the viewer merges recordings of one id, so two runs of the same
+/// seed must not share one. Milliseconds since the Unix epoch.
+pub fn run_stamp() -> String {
+    let ms = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis());
+    format!("{ms}")
+}
+
 /// A folder of its own for one recording's inputs, removed when dropped.
 pub struct Scratch(pub PathBuf);
 

@@ -76,6 +76,7 @@ struct RerunJob<'a> {
     sink: super::rerun::Sink,
     task: &'a LoadedTask,
     object: Option<serde_json::Value>,
+    stamp: String,
 }
 
 impl RerunJob<'_> {
@@ -110,7 +111,7 @@ impl RerunJob<'_> {
             trace.statuses_dropped,
         );
         let meta = serde_json::json!({
-            "recording_id": format!("{name}-seed-{seed}"),
+            "recording_id": format!("{name}-seed-{seed}-{}", self.stamp),
             "name": format!("{name}, seed {seed}"),
             "object": self.object,
             "hole_offset": [t.x, t.y, t.z, r.x, r.y, r.z],
@@ -233,7 +234,13 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
                     &tacdiff_driver_mujoco::ObjectSpec::from_file(f).map_err(|e| e.to_string())?,
                 )),
             };
-            Some(RerunJob { python: super::rerun::find_python()?, sink: sink.clone(), task: &task, object })
+            Some(RerunJob {
+                python: super::rerun::find_python()?,
+                sink: sink.clone(),
+                task: &task,
+                object,
+                stamp: super::rerun::run_stamp(),
+            })
         }
     };
     let bar = ProgressBar::new(trials as u64);
