@@ -134,6 +134,11 @@ pub fn run_trials(
                 }
             }
             let Some((_, exec)) = current.as_mut() else { continue };
+            tracing::info!(
+                "seed {}: trial starting ({})",
+                job.seed,
+                task.spec.name.as_deref().unwrap_or("unnamed task")
+            );
             let flow = match exec.run_trial_seeded(job.seed, job.policy_seed) {
                 Ok(o) => sink.finished(i, o, exec),
                 Err(e) => sink.failed(TrialError { job: i, seed: job.seed, message: e.to_string() }),

@@ -16,12 +16,14 @@ mod policy_runner;
 mod policy_worker;
 mod slot;
 mod trace;
+mod transitions;
 
 pub use end::{EndContext, EndReason};
 pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
 pub use policy_worker::{CallError, PolicyWorker};
 pub use slot::SeqSlot;
 pub use trace::{Trace, TraceRow};
+pub use transitions::{Transition, Transitions};
 
 use crate::command::{Command, FeedForward};
 use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
@@ -74,6 +76,10 @@ pub struct TrialOutcome {
     pub peaks: Peaks,
 }
 
+/// Room for a trial's leaf and phase changes ([`Executor::transitions`]); more are counted, not
+/// kept.
+pub const MAX_TRANSITIONS: usize = 1024;
+
 /// What the executor runs besides its plugins.
 #[derive(Clone, Debug)]
 pub struct ExecutorConfig {
@@ -105,6 +111,8 @@ pub struct Executor {
     config: ExecutorConfig,
     loop_state: LoopState,
     trace: Trace,
+    /// Leaf and phase changes of the last trial, for logs after it.
+    transitions: Transitions,
     equivalent: Option<Equivalent>,
     /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
     /// moves onto its thread.
@@ -258,6 +266,7 @@ impl Executor {
             config,
             loop_state,
             trace,
+            transitions: Transitions::with_capacity(MAX_TRANSITIONS),
             equivalent: None,
             policy_needs_real_time,
         }
@@ -284,6 +293,16 @@ impl Executor {
         &self.trace
     }
 
+    /// The leaf and phase changes of the last trial (recorded whether or not `record_trace`).
+    pub fn transitions(&self) -> &Transitions {
+        &self.transitions
+    }
+
+    /// A leaf's label (`push_insert`), as the trace names it.
+    pub fn leaf_label(&self, leaf: u32) -> &str {
+        self.trace.leaf_labels.get(leaf as usize).map_or("?", String::as_str)
+    }
+
     /// The tree.
     pub fn tree(&self) -> &TreeRuntime {
         &self.tree
@@ -303,6 +322,7 @@ impl Executor {
         let judged_hole = setup.true_hole.unwrap_or(self.config.hole);
         self.tree.reset();
         self.trace.clear();
+        self.transitions.clear();
         if let Some(eq) = self.equivalent.as_mut() {
             eq.started = false;
         }
@@ -382,7 +402,9 @@ impl Executor {
             let t0 = Instant::now();
             let result = self.compute(time_s);
             if let Some(leaf) = self.tree.active_leaf() {
-                last_leaf = Some((leaf, self.tree.active_phase()));
+                let phase = self.tree.active_phase();
+                self.transitions.note(time_s, leaf, phase);
+                last_leaf = Some((leaf, phase));
             }
             let ls = &mut self.loop_state;
             let elapsed = t0.elapsed().as_nanos() as u64;
