@@ -31,6 +31,15 @@ fn parse_range(s: &str, max: f64, what: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// A fraction in [0, 1].
+fn parse_rate(s: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(0.0..=1.0).contains(&x) {
+        return Err(format!("the success rate must be a fraction in [0, 1] (0.9 for 90 %), got {x}"));
+    }
+    Ok(x)
+}
+
 fn parse_bench_seconds(s: &str) -> Result<f64, String> {
     parse_range(s, 3600.0, "seconds of timing")
 }
@@ -55,9 +64,14 @@ fn parse_budget(s: &str) -> Result<f64, String> {
 #[derive(Debug, Parser)]
 #[command(name = "tacdiff", version, propagate_version = true)]
 pub struct Cli {
-    /// More logging (-v: info). RUST_LOG overrides.
+    /// More logging on stderr: -v trial starts and ends and plugin libraries loaded, -vv also
+    /// the tree's node transitions of each trial (logged after the trial), -vvv everything.
+    /// RUST_LOG overrides (for example RUST_LOG=tacdiff=debug,ort=info).
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// Less logging: errors only (no warnings).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -81,8 +95,12 @@ pub enum Command {
     },
     /// Run a task's trials and print a summary.
     ///
-    /// Trial k uses seed S + k. Examples:
+    /// Trial k uses seed S + k. Exit status 0, or 1 when a trial could not run, when every trial
+    /// ended in an error, or when the success rate is below --min-success; 2 for an invalid task.
+    /// Examples:
     ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 20
+    ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 20 --min-success 0.9   # a CI gate
+    ///   tacdiff -vv run trees/tasks/cuboid-expert.yaml --trials 1   # each trial's node transitions
     ///   tacdiff run task.yaml --set policy.rate_hz=141.8 --set filter.plugin=hold --json
     Run {
         /// The task file.
@@ -99,12 +117,17 @@ pub enum Command {
         /// Parallel workers, each with its own driver (simulation only; 1..=64).
         #[arg(long, default_value_t = 1, value_parser = parse_jobs)]
         jobs: usize,
-        /// Write a per-tick CSV trace of each trial into this folder.
+        /// Write a per-tick CSV trace of each trial into this folder (trace-seed-K.csv, with
+        /// the trial's summary beside it as trace-seed-K.json); `tacdiff trace plot` draws one.
         #[arg(long, value_name = "DIR")]
         trace: Option<PathBuf>,
         /// Print a JSON summary instead of the table.
         #[arg(long)]
         json: bool,
+        /// Fail (exit 1) when fewer than this fraction of the trials succeed, 0..=1; trials that
+        /// could not run count as failures.
+        #[arg(long, value_name = "RATE", value_parser = parse_rate)]
+        min_success: Option<f64>,
     },
     /// Tune the expert's parameters by CMA-ES over seeded trials; cost time/15 on success,
     /// 1 + pose error on failure. The search space follows the tree: an `expert_insert` action
@@ -228,6 +251,12 @@ pub enum Command {
         /// What to do.
         #[command(subcommand)]
         action: DatasetCommand,
+    },
+    /// Inspect a per-tick trace CSV of `tacdiff run --trace DIR`.
+    Trace {
+        /// What to do.
+        #[command(subcommand)]
+        action: TraceCommand,
     },
     /// Benchmarks (speed is measured here, never in tests).
     Bench {
@@ -481,6 +510,24 @@ pub enum DatasetCommand {
         /// Also list every episode (seed, outcome, length).
         #[arg(long)]
         episodes: bool,
+    },
+}
+
+/// `tacdiff trace` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum TraceCommand {
+    /// Draw one trial's trace into a PNG: insertion depth, external wrench, and the feed-forward
+    /// wrench commanded against the policy's output, the active primitive shaded, the end reason
+    /// in the title (read from the trial summary `tacdiff run` writes beside the trace,
+    /// trace-seed-K.json). Example:
+    ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 1 --trace out/traces
+    ///   tacdiff trace plot out/traces/trace-seed-100000.csv -o trial.png
+    Plot {
+        /// The trace CSV (trace-seed-K.csv).
+        trace: PathBuf,
+        /// Output PNG (default: the trace's name with .png).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
     },
 }
 

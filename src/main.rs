@@ -21,13 +21,22 @@ fn quiet_broken_pipes() {
 fn main() -> ExitCode {
     quiet_broken_pipes();
     let cli = cli::Cli::parse();
-    let filter = if cli.verbose > 0 { "info" } else { "warn" };
+    // The project's own crates (targets `tacdiff*`) at the level asked; dependencies at warn.
+    let level = match (cli.quiet, cli.verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => "info",
+        (false, 2) => "debug",
+        _ => "trace",
+    };
+    let filter = format!("warn,tacdiff={level}");
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(filter)),
         )
         .with_writer(std::io::stderr)
+        .with_target(false)
         .init();
     match commands::dispatch(cli.command) {
         Ok(code) => code,

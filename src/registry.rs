@@ -1,13 +1,35 @@
 //! Wires the built-in plugins into a registry: the only place that knows them all.
 
-use std::sync::Arc;
+use std::collections::BTreeSet;
+use std::sync::{Arc, Mutex};
 use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
 
-/// Every built-in plugin, plus those found on `TACDIFF_PLUGIN_PATH`.
+/// Every built-in plugin, plus those found on `TACDIFF_PLUGIN_PATH` (each library loaded is
+/// logged at info level, `-v`).
 pub fn registry() -> (Registry, Vec<PluginError>) {
     let mut r = builtin();
-    let errors = r.discover();
+    let mut errors = Vec::new();
+    for lib in tacdiff_core::plugin::discoverable() {
+        match r.load(&lib) {
+            Ok(e) if first_time(&e.source) => tracing::info!(
+                "loaded {} plugin `{}` (API {}) from {} (TACDIFF_PLUGIN_PATH)",
+                e.kind.as_str(),
+                e.name,
+                e.api_version,
+                e.source
+            ),
+            Ok(_) => {}
+            Err(e) => errors.push(e),
+        }
+    }
     (r, errors)
+}
+
+/// Whether `source` is logged for the first time: every worker builds its own registry, and
+/// one line per library is enough.
+fn first_time(source: &str) -> bool {
+    static SEEN: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
+    SEEN.lock().map_or(true, |mut s| s.insert(source.to_string()))
 }
 
 /// The built-in plugins only: no library is opened.

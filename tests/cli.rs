@@ -139,7 +139,8 @@ fn plugins_json_lists_name_kind_version_source() {
     let out = tacdiff(&["plugins", "--json"]);
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let rows = v.as_array().expect("list");
+    assert_eq!(v["schema_version"], 1);
+    let rows = v["plugins"].as_array().expect("list");
     let ds = rows.iter().find(|r| r["name"] == "ds").expect("ds listed");
     assert_eq!(ds["kind"], "filter");
     assert_eq!(ds["api_version"], 1);

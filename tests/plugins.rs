@@ -113,7 +113,10 @@ fn the_cli_lists_a_loaded_plugin_with_its_source() {
         .expect("runs");
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let row = v.as_array().and_then(|r| r.iter().find(|r| r["name"] == "low_pass").cloned()).expect("listed");
+    let row = v["plugins"]
+        .as_array()
+        .and_then(|r| r.iter().find(|r| r["name"] == "low_pass").cloned())
+        .expect("listed");
     assert_eq!(row["kind"], "filter");
     assert_eq!(row["api_version"], 1);
     assert_eq!(row["source"], example().display().to_string());
@@ -133,7 +136,7 @@ fn discovery_on_the_plugin_path_reports_bad_libraries_without_stopping() {
         .expect("runs");
     assert!(out.status.success());
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    assert!(v.as_array().is_some_and(|r| r.iter().any(|r| r["name"] == "low_pass")));
+    assert!(v["plugins"].as_array().is_some_and(|r| r.iter().any(|r| r["name"] == "low_pass")));
     assert!(String::from_utf8_lossy(&out.stderr).contains("libjunk"));
     let _ = std::fs::remove_dir_all(dir);
 }

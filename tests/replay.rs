@@ -278,7 +278,7 @@ fn the_replay_backend_refuses_what_it_cannot_play() {
         .output()
         .expect("tacdiff runs");
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
-    let reason = v["results"][0]["reason_text"].as_str().unwrap_or_default().to_string();
+    let reason = v["results"][0]["reason"]["text"].as_str().unwrap_or_default().to_string();
     assert!(reason.contains("no episode of the dataset was recorded from seed 50"), "{reason}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -31,7 +31,7 @@ impl Trial {
         &self.result["reason"]["detail"]
     }
     fn text(&self) -> &str {
-        self.result["reason_text"].as_str().unwrap_or("")
+        self.result["reason"]["text"].as_str().unwrap_or("")
     }
     fn col(&self, name: &str) -> Vec<f64> {
         let i = self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));

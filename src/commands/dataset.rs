@@ -32,7 +32,7 @@ pub fn info(dir: &Path, json: bool, list: bool) -> Result<ExitCode, String> {
         let episodes: Vec<_> = s
             .episodes
             .iter()
-            .map(|e| serde_json::json!({"episode_index": e.episode_index, "length": e.length, "success": e.success, "seed": e.seed, "reason": e.reason, "duration_s": e.duration_s, "chunk_index": e.chunk_index, "file_index": e.file_index}))
+            .map(|e| serde_json::json!({"episode_index": e.episode_index, "length": e.length, "success": e.success, "seed": e.seed, "reason": e.reason.as_deref().map(super::vocab::reason_from_text), "time_s": e.duration_s, "chunk_index": e.chunk_index, "file_index": e.file_index}))
             .collect();
         let v = serde_json::json!({
             "dir": s.dir,
@@ -50,7 +50,7 @@ pub fn info(dir: &Path, json: bool, list: bool) -> Result<ExitCode, String> {
             "features": s.info["features"],
             "episode_list": if list { serde_json::json!(episodes) } else { serde_json::Value::Null },
         });
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        super::vocab::print(v)?;
         return Ok(ExitCode::SUCCESS);
     }
     println!(

@@ -13,9 +13,12 @@ mod robot;
 mod run;
 mod serve;
 mod sim;
+mod trace_csv;
+mod trace_plot;
 mod train;
 mod tree;
 mod validate;
+mod vocab;
 
 use crate::cli::Command;
 use std::process::ExitCode;
@@ -45,7 +48,24 @@ pub fn load_task_with(
         tracing::warn!("{e}");
     }
     Ok(match tacdiff_core::task::load_task(task, &overrides, &mut registry) {
-        Ok(t) => Ok((t, registry)),
+        Ok(t) => {
+            let libs: Vec<String> = t
+                .spec
+                .plugins
+                .iter()
+                .map(|l| tacdiff_core::tree::load::relative(&t.path, l).display().to_string())
+                .collect();
+            for e in registry.entries().iter().filter(|e| libs.contains(&e.source)) {
+                tracing::info!(
+                    "loaded {} plugin `{}` (API {}) from {} (the task's `plugins:`)",
+                    e.kind.as_str(),
+                    e.name,
+                    e.api_version,
+                    e.source
+                );
+            }
+            Ok((t, registry))
+        }
         Err(d) => Err(report(&d)),
     })
 }
@@ -54,8 +74,8 @@ pub fn load_task_with(
 pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
     match cmd {
         Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
-        Command::Run { task, trials, seed, set, jobs, trace, json } => {
-            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json })
+        Command::Run { task, trials, seed, set, jobs, trace, json, min_success } => {
+            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json, min_success })
         }
         Command::Optimize { task, set, generations, population, seeds, base_seed, jobs, sigma, out } => {
             optimize::run(optimize::OptimizeArgs {
@@ -91,6 +111,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 dataset::plot(&dir, episode, out.as_deref())
             }
             crate::cli::DatasetCommand::Info { dir, json, episodes } => dataset::info(&dir, json, episodes),
+        },
+        Command::Trace { action } => match action {
+            crate::cli::TraceCommand::Plot { trace, out } => trace_plot::run(&trace, out.as_deref()),
         },
         Command::Bench { what } => match what {
             crate::cli::BenchCommand::Inference { seconds, all_variants, json } => {

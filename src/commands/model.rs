@@ -101,7 +101,7 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
                 "actions_per_s_p90": o.rates.2, "actions": o.rates.3,
             }));
         }
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        super::vocab::print(serde_json::json!({"results": v}))?;
     } else {
         print!("{}", bench::format_table(&rows));
         for o in &other {
@@ -263,7 +263,9 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
     let std: Vec<f64> = sq.iter().zip(&mean).map(|(q, m)| (q / n - m * m).max(0.0).sqrt()).collect();
     println!(
         "{}",
-        serde_json::json!({"mean": mean, "std": std, "backend": backend, "samples": samples, "model": model.display().to_string()})
+        super::vocab::document(
+            serde_json::json!({"mean": mean, "std": std, "backend": backend, "samples": samples, "model": model.display().to_string()})
+        )
     );
     Ok(ExitCode::SUCCESS)
 }

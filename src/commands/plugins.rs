@@ -17,7 +17,7 @@ pub fn run(json: bool, load: &[PathBuf]) -> Result<ExitCode, String> {
             .iter()
             .map(|e| serde_json::json!({"name": e.name, "kind": e.kind, "api_version": e.api_version, "source": e.source, "description": e.description}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
+        super::vocab::print(serde_json::json!({"plugins": rows}))?;
     } else {
         println!("{:<10} {:<18} {:>3}  {:<10} DESCRIPTION", "KIND", "NAME", "API", "SOURCE");
         for e in &entries {

@@ -101,7 +101,7 @@ pub fn run(json: bool, md: bool) -> Result<ExitCode, String> {
                 }));
             }
         }
-        println!("{}", serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?);
+        super::vocab::print(serde_json::json!({"plugins": rows}))?;
     } else {
         for e in registry.entries().iter().filter(|e| e.kind == PluginKind::Primitive) {
             println!("{}: {}", e.name, e.description);

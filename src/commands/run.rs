@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use tacdiff_core::executor::{Executor, Trace, TrialOutcome};
+use tacdiff_core::executor::{EndReason, Executor, Trace, TrialOutcome};
 use tacdiff_core::runner::{TrialError, TrialJob, TrialSink};
 use tacdiff_core::task::LoadedTask;
 use tacdiff_core::timing::TickTimer;
@@ -22,6 +22,23 @@ pub struct RunArgs {
     pub jobs: usize,
     pub trace: Option<PathBuf>,
     pub json: bool,
+    pub min_success: Option<f64>,
+}
+
+/// One trial in the JSON vocabulary ([`super::vocab`]): a `results` entry of `run --json`, and
+/// the trial summary written beside its trace.
+fn trial_json(o: &TrialOutcome) -> serde_json::Value {
+    serde_json::json!({
+        "seed": o.seed, "success": o.success, "reason": super::vocab::reason(&o.reason), "time_s": o.time_s,
+        "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "end": o.end_text(),
+        "ended_in": o.context, "peaks": o.peaks,
+    })
+}
+
+/// `trace-seed-K.json` beside the trace: the trial's summary, for `tacdiff trace plot`.
+fn write_summary(csv: &Path, o: &TrialOutcome) -> std::io::Result<()> {
+    let v = super::vocab::document(trial_json(o));
+    std::fs::write(csv.with_extension("json"), serde_json::to_string_pretty(&v)?)
 }
 
 fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf> {
@@ -62,6 +79,28 @@ fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf>
     Ok(path)
 }
 
+/// After a trial (never during it): its end at info level (`-v`), the tree's leaf and phase
+/// changes at debug level (`-vv`).
+fn log_trial(o: &TrialOutcome, exec: &Executor) {
+    tracing::info!(
+        "seed {}: trial ended, {} at {:.3} s: {}",
+        o.seed,
+        if o.success { "success" } else { "failure" },
+        o.time_s,
+        o.end_text()
+    );
+    if tracing::enabled!(tracing::Level::DEBUG) {
+        let t = exec.transitions();
+        for r in t.rows() {
+            let phase = if r.phase.is_empty() { String::new() } else { format!(" (phase {})", r.phase) };
+            tracing::debug!("seed {}: {:8.3} s  node {}{phase}", o.seed, r.time_s, exec.leaf_label(r.leaf));
+        }
+        if t.dropped() > 0 {
+            tracing::debug!("seed {}: {} more transitions not kept", o.seed, t.dropped());
+        }
+    }
+}
+
 struct Collected {
     outcomes: Vec<TrialOutcome>,
     errors: Vec<String>,
@@ -91,10 +130,11 @@ impl TrialSink for RunSink<'_> {
     fn finished(&self, job: usize, o: TrialOutcome, exec: &Executor) -> ControlFlow<()> {
         let seed = self.seeds.get(job).copied().unwrap_or(o.seed);
         if let Some(dir) = self.trace_dir
-            && let Err(e) = write_trace(dir, seed, exec.trace())
+            && let Err(e) = write_trace(dir, seed, exec.trace()).and_then(|csv| write_summary(&csv, &o))
         {
             lock(&self.collected).errors.push(format!("trace of seed {seed}: {e}"));
         }
+        log_trial(&o, exec);
         if o.success {
             self.successes.fetch_add(1, Ordering::Relaxed);
         }
@@ -104,6 +144,7 @@ impl TrialSink for RunSink<'_> {
     }
 
     fn failed(&self, e: TrialError) -> ControlFlow<()> {
+        tracing::warn!("seed {}: trial could not run: {}", e.seed, e.message);
         lock(&self.collected).errors.push(format!("seed {}: {}", e.seed, e.message));
         self.tick();
         ControlFlow::Continue(())
@@ -181,7 +222,36 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     });
     let collected = show?;
     let wall = started.elapsed().as_secs_f64();
-    summarise(&task, &collected, wall, args.json, trace_dir.as_deref())
+    let code = summarise(&task, &collected, wall, args.json, trace_dir.as_deref())?;
+    Ok(verdict(&collected, trials as usize, args.min_success).map_or(code, |message| {
+        eprintln!("error: {message}");
+        ExitCode::from(1)
+    }))
+}
+
+/// Why the run as a whole failed, past the trials' own errors: no trial ran (each could not
+/// start or ended in an error), or the success rate over all requested trials is below
+/// `--min-success`.
+fn verdict(c: &Collected, requested: usize, min_success: Option<f64>) -> Option<String> {
+    let errored = c.outcomes.iter().filter(|o| matches!(o.reason, EndReason::Error(_))).count();
+    if requested > 0 && c.errors.len() + errored >= requested {
+        let first = c.errors.first().cloned().or_else(|| {
+            c.outcomes
+                .iter()
+                .find(|o| matches!(o.reason, EndReason::Error(_)))
+                .map(|o| format!("seed {}: {}", o.seed, o.reason))
+        });
+        return Some(format!(
+            "no trial ran: all {requested} ended in an error{}",
+            first.map_or(String::new(), |f| format!(" (first: {f})"))
+        ));
+    }
+    let floor = min_success?;
+    let ok = c.outcomes.iter().filter(|o| o.success).count();
+    let rate = ok as f64 / requested.max(1) as f64;
+    (rate < floor).then(|| {
+        format!("success rate {rate:.3} ({ok} of {requested} trials) is below --min-success {floor}")
+    })
 }
 
 fn summarise(
@@ -203,11 +273,7 @@ fn summarise(
     let sim_s: f64 = c.outcomes.iter().map(|o| o.time_s).sum();
     let name = task.spec.name.clone().unwrap_or_else(|| task.path.display().to_string());
     if json {
-        let results: Vec<_> = c
-            .outcomes
-            .iter()
-            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "end": o.end_text(), "ended_in": o.context, "peaks": o.peaks}))
-            .collect();
+        let results: Vec<_> = c.outcomes.iter().map(trial_json).collect();
         let mut peaks = tacdiff_core::safety::Peaks::default();
         for o in &c.outcomes {
             peaks.merge(&o.peaks);
@@ -227,7 +293,7 @@ fn summarise(
             "errors": c.errors,
             "results": results,
         });
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        super::vocab::print(v)?;
     } else {
         println!("task {name}: {} / {n} succeeded ({:.1} %)", ok.len(), 100.0 * rate);
         if mean_time.is_finite() {

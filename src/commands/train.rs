@@ -232,6 +232,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         "wall_s": t0.elapsed().as_secs_f64(),
     });
     let summary_path = args.out.join("train.json");
+    let summary = super::vocab::document(summary);
     std::fs::write(&summary_path, serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?)
         .map_err(|e| format!("{}: {e}", summary_path.display()))?;
     println!(
