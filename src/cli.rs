@@ -133,9 +133,10 @@ pub enum Command {
     /// 1 + pose error on failure. The search space follows the tree: an `expert_insert` action
     /// gives the reference's 18 (6 amplitudes, 5 frequencies, 5 phases, 2 stiffnesses), a
     /// `corner_insert` action (the shipped expert) 12 of its timings, offsets and forces.
-    /// Writes the best parameters as YAML.
-    ///
-    ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out best.yaml
+    /// Prints the best parameters as YAML (the action's `params:`, named as in the tree), or with
+    /// --out writes a task and its tree that run as they are. Example:
+    ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out out/best.yaml
+    ///   tacdiff run out/best.yaml --trials 100   # the tuned tree is out/best.tree.yaml
     Optimize {
         /// The task file (its tree must contain an `expert_insert` or `corner_insert` action).
         task: PathBuf,
@@ -160,7 +161,9 @@ pub enum Command {
         /// Initial CMA-ES step size, as a fraction of each parameter's range.
         #[arg(long, default_value_t = 0.15, value_parser = parse_sigma)]
         sigma: f64,
-        /// Write the best parameters (YAML) here instead of printing them.
+        /// Write a task file here that runs the tuned skill as is (`tacdiff run FILE`): the task
+        /// with its tree replaced by STEM.tree.yaml beside it (the task's tree file, the tuned
+        /// action's parameters set); paths in both are rewritten to resolve from FILE's folder.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },

@@ -17,6 +17,7 @@ mod trace_csv;
 mod trace_plot;
 mod train;
 mod tree;
+mod tuned;
 mod validate;
 mod vocab;
 

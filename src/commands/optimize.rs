@@ -19,7 +19,7 @@ pub struct OptimizeArgs {
 }
 
 pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
-    let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
+    let (task, registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
         Err(code) => return Ok(code),
     };
@@ -28,7 +28,7 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         "optimising {} parameters of `{}`: {}",
         space.dims.len(),
         space.primitive,
-        space.dims.iter().map(|d| d.label.as_str()).collect::<Vec<_>>().join(", ")
+        space.dims.iter().map(dimension_name).collect::<Vec<_>>().join(", ")
     );
     let settings = Settings {
         generations: args.generations,
@@ -40,7 +40,13 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         optimiser_seed: 1,
     };
     if let Some(p) = &args.out {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            super::outputs::check_dir(d, "--out")?;
+            std::fs::create_dir_all(d).map_err(|e| format!("--out {}: {e}", p.display()))?;
+        }
         super::outputs::check_file(p, "--out")?;
+        let stem = p.file_stem().map_or_else(|| "tuned".into(), |s| s.to_string_lossy().into_owned());
+        super::outputs::check_file(&p.with_file_name(format!("{stem}.tree.yaml")), "--out (its tree)")?;
     }
     let total = (settings.generations * settings.population) as u64;
     let bar = ProgressBar::new(total);
@@ -111,10 +117,31 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
     );
     match &args.out {
         Some(p) => {
-            std::fs::write(p, format!("{header}{yaml}")).map_err(|e| format!("{}: {e}", p.display()))?;
-            println!("parameters written to {}", p.display());
+            let tuned: serde_yaml::Mapping = serde_yaml::from_str(&yaml).map_err(|e| e.to_string())?;
+            let w = super::tuned::write(&task, &registry, &space.primitive, &tuned, p, &header)?;
+            println!(
+                "wrote the task {} and its tree {} (`{}` tuned); run it with: tacdiff run {}",
+                w.task.display(),
+                w.tree.display(),
+                space.primitive,
+                w.task.display()
+            );
         }
-        None => print!("{header}{yaml}"),
+        None => print!(
+            "{header}# the `{}` action's parameters in {}:\n{yaml}",
+            space.primitive,
+            args.task.display()
+        ),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A dimension as the tree names it: `tilt_time_s`, `search_amplitude[0]`, `search_stiffness[0,1]`.
+fn dimension_name(d: &tacdiff_experiment::Dimension) -> String {
+    if d.indices.is_empty() {
+        d.param.clone()
+    } else {
+        let i: Vec<String> = d.indices.iter().map(usize::to_string).collect();
+        format!("{}[{}]", d.param, i.join(","))
+    }
 }
