@@ -185,3 +185,22 @@ fn run_and_dataset_info_share_the_json_vocabulary() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn snapshot_titles_only_the_end_with_the_outcome() {
+    let dir = scratch("snapshot");
+    let d = dir.display().to_string();
+    let out = tacdiff(&["sim", "snapshot", "trees/tasks/cuboid-expert.yaml", "--seed", "100000", "-o", &d]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let line = |name: &str| stdout.lines().find(|l| l.contains(name)).unwrap_or_default().to_string();
+    let (start, end) = (line("seed-100000-start.png"), line("seed-100000-end.png"));
+    assert!(start.ends_with("start (t = 0.00 s)"), "{stdout}");
+    assert!(
+        end.contains(", end (t = ") && (end.ends_with("success)") || end.ends_with("failure)")),
+        "{stdout}"
+    );
+    for name in ["seed-100000-start.png", "seed-100000-end.png"] {
+        assert_eq!(png_size(&dir.join(name)), (1000, 560));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -59,17 +59,23 @@ pub fn snapshot(task: &Path, seed: Option<u64>, dir: &Path) -> Result<ExitCode, 
     let seed = seed.unwrap_or(t.spec.seed);
     let out = exec.run_trial(seed).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    // The one font of every plot; the snapshot draws with it.
+    tacdiff_recorder::register_font()?;
+    // Only the end knows how the trial went.
     let verdict = if out.success { "success" } else { "failure" };
-    for (name, pose, when) in [("start", out.start_pose, "start"), ("end", out.end_pose, "end")] {
+    let titles = [
+        ("start", out.start_pose, format!("{} seed {seed}, start (t = 0.00 s)", object.name)),
+        (
+            "end",
+            out.end_pose,
+            format!("{} seed {seed}, end (t = {:.2} s, {verdict})", object.name, out.time_s),
+        ),
+    ];
+    for (name, pose, title) in titles {
         let path = dir.join(format!("seed-{seed}-{name}.png"));
         let local = out.judged_hole.inverse() * pose;
-        let title = format!(
-            "{} seed {seed}, {when} (t = {:.2} s, {verdict})",
-            object.name,
-            if name == "start" { 0.0 } else { out.time_s }
-        );
         side_view_png(&object, &local, &path, &title).map_err(|e| e.to_string())?;
-        println!("wrote {}", path.display());
+        println!("wrote {}: {title}", path.display());
     }
     Ok(ExitCode::SUCCESS)
 }

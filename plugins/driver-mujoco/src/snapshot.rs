@@ -2,8 +2,10 @@
 //! the hole's x-z and y-z planes. MuJoCo's offscreen renderer needs an OpenGL context, which these
 //! headless machines lack, so the view is drawn with plotters.
 //!
-//! Text uses DejaVu Sans read at run time from the system (`/usr/share/fonts/truetype/dejavu/`),
-//! when present; without it the picture has no text.
+//! Text uses the `sans-serif` font the caller registered with plotters (the `tacdiff` binary
+//! registers its embedded one once, for every plot); when none is, DejaVu Sans read from the system
+//! (`/usr/share/fonts/truetype/dejavu/`), when present; without either the picture has no text.
+//! Both panels draw millimetres to one scale, horizontal and vertical alike.
 
 use crate::SceneError;
 use crate::driver::MujocoDriver;
@@ -18,8 +20,12 @@ use tacdiff_core::spatial::Pose;
 const FONT_PATHS: [&str; 2] =
     ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/dejavu/DejaVuSans.ttf"];
 
-/// Registers a system font once; whether text can be drawn.
+/// Whether text can be drawn: a `sans-serif` font is registered already, or a system one could
+/// be (once).
 fn font_ready() -> bool {
+    if ("sans-serif", 16).into_font().box_size("x").is_ok() {
+        return true;
+    }
     static READY: OnceLock<bool> = OnceLock::new();
     *READY.get_or_init(|| {
         for p in FONT_PATHS {
@@ -85,17 +91,29 @@ fn panel<DB: DrawingBackend>(
     let w = block_half_width(obj) * 1e3;
     let depth = obj.hole_depth_m * 1e3;
     let top = (obj.length_m * 1e3 + 10.0).max(-peg.translation.z * 1e3 + obj.length_m * 1e3 + 5.0);
-    let mut builder = ChartBuilder::on(area);
-    builder.margin(10);
+    let floor = -(depth + BOTTOM_THICKNESS * 1e3 + 3.0);
+    // The caption is drawn here, not by the chart: building a chart then draws nothing, so it can
+    // be built once to measure its plotting area.
+    let (caption, rest) = area.split_vertically(if text { CAPTION_PX } else { 0 });
     if text {
-        builder
-            .caption(if axis == 0 { "x-z section (mm)" } else { "y-z section (mm)" }, ("sans-serif", 16))
-            .x_label_area_size(30)
-            .y_label_area_size(40);
+        let name = if axis == 0 { "x-z section (mm)" } else { "y-z section (mm)" };
+        caption
+            .draw(&Text::new(
+                name,
+                (MARGIN_PX as i32 + Y_LABELS_PX as i32, 4),
+                ("sans-serif", 16).into_font(),
+            ))
+            .map_err(|e| e.to_string())?;
     }
-    let mut chart = builder
-        .build_cartesian_2d(-w * 1.1..w * 1.1, -(depth + BOTTOM_THICKNESS * 1e3 + 3.0)..top)
-        .map_err(|e| e.to_string())?;
+    let (labels_x, labels_y) = if text { (X_LABELS_PX, Y_LABELS_PX) } else { (0, 0) };
+    let mut builder = ChartBuilder::on(&rest);
+    builder.margin(MARGIN_PX).x_label_area_size(labels_x).y_label_area_size(labels_y);
+    let probe = builder.build_cartesian_2d(0.0..1.0, 0.0..1.0).map_err(|e| e.to_string())?;
+    let (pw, ph) = probe.plotting_area().dim_in_pixel();
+    let px = (f64::from(pw.max(1)), f64::from(ph.max(1)));
+    let (x_range, z_range) = equal_scale((-w * 1.1, w * 1.1), (floor, top), px);
+    let mut chart =
+        builder.build_cartesian_2d(x_range.0..x_range.1, z_range.0..z_range.1).map_err(|e| e.to_string())?;
     if text {
         chart.configure_mesh().disable_mesh().draw().map_err(|e| e.to_string())?;
     }
@@ -153,6 +171,25 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// Height of a panel's caption [px].
+const CAPTION_PX: u32 = 24;
+/// Margin around a panel's chart [px].
+const MARGIN_PX: u32 = 10;
+/// Room for the horizontal axis's labels [px].
+const X_LABELS_PX: u32 = 30;
+/// Room for the vertical axis's labels [px].
+const Y_LABELS_PX: u32 = 40;
+
+/// Widens one of two ranges about its middle (the horizontal) or at its top (the vertical, so
+/// that the block stays at the bottom) until both draw at the same millimetres per pixel in a
+/// plotting area of `px` (width, height).
+fn equal_scale(x: (f64, f64), z: (f64, f64), px: (f64, f64)) -> ((f64, f64), (f64, f64)) {
+    let mm_per_px = ((x.1 - x.0) / px.0).max((z.1 - z.0) / px.1);
+    let half = 0.5 * mm_per_px * px.0;
+    let mid = 0.5 * (x.0 + x.1);
+    ((mid - half, mid + half), (z.0, z.0 + mm_per_px * px.1))
+}
+
 /// Monotone-chain convex hull (counter-clockwise).
 fn convex_hull(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
@@ -180,4 +217,21 @@ fn convex_hull(mut p: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     upper.pop();
     lower.extend(upper);
     lower
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_axes_get_one_scale() {
+        // 140 mm of height over 400 px: the width widens to 140 mm about its middle.
+        let (x, z) = equal_scale((-30.0, 30.0), (-40.0, 100.0), (400.0, 400.0));
+        assert!((x.1 - x.0 - 140.0).abs() < 1e-9 && (x.0 + x.1).abs() < 1e-9, "{x:?}");
+        assert_eq!(z, (-40.0, 100.0));
+        // 200 mm of width over 400 px: the height grows upwards to 100 mm over 200 px.
+        let (x, z) = equal_scale((-100.0, 100.0), (0.0, 50.0), (400.0, 200.0));
+        assert_eq!(x, (-100.0, 100.0));
+        assert!((z.1 - 100.0).abs() < 1e-9 && z.0 == 0.0, "{z:?}");
+    }
 }
