@@ -129,9 +129,10 @@ fn replay_task(dir: &Path, tree: &Path, dataset: &Path, column: &str) -> PathBuf
 }
 
 /// `n` trials from seed 0, the seeds `collect` records from (the task files' own seeds are the
-/// evaluation range).
+/// evaluation range). A replay that runs out of frames ends its trial in an error; when every
+/// trial does, `run` exits 1 saying so, and its summary is still printed.
 fn run_json(task: &Path, n: u64, trace_dir: &Path) -> Value {
-    let out = tacdiff(&[
+    let args = [
         "run",
         &task.display().to_string(),
         "--trials",
@@ -143,7 +144,20 @@ fn run_json(task: &Path, n: u64, trace_dir: &Path) -> Value {
         "--json",
         "--trace",
         &trace_dir.display().to_string(),
-    ]);
+    ];
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("TACDIFF_PLUGIN_PATH")
+        .env("CI", "1")
+        .output()
+        .expect("tacdiff runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() || (out.status.code() == Some(1) && stderr.contains("error: no trial ran: all")),
+        "tacdiff {args:?} failed: {}\n{stderr}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     serde_json::from_slice(&out.stdout).expect("json summary")
 }
 
