@@ -135,8 +135,8 @@ pub enum Command {
     /// `corner_insert` action (the shipped expert) 12 of its timings, offsets and forces.
     /// Prints the best parameters as YAML (the action's `params:`, named as in the tree), or with
     /// --out writes a task and its tree that run as they are. Example:
-    ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out out/best.yaml
-    ///   tacdiff run out/best.yaml --trials 100   # the tuned tree is out/best.tree.yaml
+    ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out best.yaml
+    ///   tacdiff run best.yaml --trials 100   # the tuned tree is best.tree.yaml
     Optimize {
         /// The task file (its tree must contain an `expert_insert` or `corner_insert` action).
         task: PathBuf,

@@ -7,7 +7,7 @@ use common::{tacdiff, text};
 #[test]
 fn optimize_writes_a_task_and_tree_that_validate_and_run() {
     let dir = common::scratch("optimize", "out");
-    let task = dir.join("tuned").join("best.yaml");
+    let task = dir.join("best.yaml");
     let t = task.display().to_string();
     let out = tacdiff(&[
         "optimize",
@@ -25,7 +25,7 @@ fn optimize_writes_a_task_and_tree_that_validate_and_run() {
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains(&format!("run it with: tacdiff run {t}")), "{}", text(&out.stdout));
-    let tree = dir.join("tuned").join("best.tree.yaml");
+    let tree = dir.join("best.tree.yaml");
     let tree_text = std::fs::read_to_string(&tree).expect("tree written");
     // The tree keeps the shipped tree's shape and names; the tuned parameters are in its action.
     let v: serde_yaml::Value = serde_yaml::from_str(&tree_text).expect("yaml");
@@ -36,7 +36,7 @@ fn optimize_writes_a_task_and_tree_that_validate_and_run() {
     }
     // The subtree path resolves from the new folder.
     let sub = v["root"]["sequence"][0]["subtree"].as_str().expect("subtree");
-    assert!(dir.join("tuned").join(sub).is_file(), "{sub} does not resolve from {}", dir.display());
+    assert!(dir.join(sub).is_file(), "{sub} does not resolve from {}", dir.display());
     let out = tacdiff(&["validate", &t, &tree.display().to_string()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let out = tacdiff(&["run", &t, "--trials", "1", "--json"]);

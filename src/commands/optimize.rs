@@ -40,10 +40,6 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         optimiser_seed: 1,
     };
     if let Some(p) = &args.out {
-        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            super::outputs::check_dir(d, "--out")?;
-            std::fs::create_dir_all(d).map_err(|e| format!("--out {}: {e}", p.display()))?;
-        }
         super::outputs::check_file(p, "--out")?;
         let stem = p.file_stem().map_or_else(|| "tuned".into(), |s| s.to_string_lossy().into_owned());
         super::outputs::check_file(&p.with_file_name(format!("{stem}.tree.yaml")), "--out (its tree)")?;
