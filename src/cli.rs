@@ -31,6 +31,15 @@ fn parse_range(s: &str, max: f64, what: &str) -> Result<f64, String> {
     Ok(x)
 }
 
+/// A fraction in [0, 1].
+fn parse_rate(s: &str) -> Result<f64, String> {
+    let x: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if !(0.0..=1.0).contains(&x) {
+        return Err(format!("the success rate must be a fraction in [0, 1] (0.9 for 90 %), got {x}"));
+    }
+    Ok(x)
+}
+
 fn parse_bench_seconds(s: &str) -> Result<f64, String> {
     parse_range(s, 3600.0, "seconds of timing")
 }
@@ -55,9 +64,14 @@ fn parse_budget(s: &str) -> Result<f64, String> {
 #[derive(Debug, Parser)]
 #[command(name = "tacdiff", version, propagate_version = true)]
 pub struct Cli {
-    /// More logging (-v: info). RUST_LOG overrides.
+    /// More logging on stderr: -v trial starts and ends and plugin libraries loaded, -vv also
+    /// the tree's node transitions of each trial (logged after the trial), -vvv everything.
+    /// RUST_LOG overrides (for example RUST_LOG=tacdiff=debug,ort=info).
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub verbose: u8,
+    /// Less logging: errors only (no warnings).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -81,8 +95,12 @@ pub enum Command {
     },
     /// Run a task's trials and print a summary.
     ///
-    /// Trial k uses seed S + k. Examples:
+    /// Trial k uses seed S + k. Exit status 0, or 1 when a trial could not run, when every trial
+    /// ended in an error, or when the success rate is below --min-success; 2 for an invalid task.
+    /// Examples:
     ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 20
+    ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 20 --min-success 0.9   # a CI gate
+    ///   tacdiff -vv run trees/tasks/cuboid-expert.yaml --trials 1   # each trial's node transitions
     ///   tacdiff run task.yaml --set policy.rate_hz=141.8 --set filter.plugin=hold --json
     Run {
         /// The task file.
@@ -99,7 +117,8 @@ pub enum Command {
         /// Parallel workers, each with its own driver (simulation only; 1..=64).
         #[arg(long, default_value_t = 1, value_parser = parse_jobs)]
         jobs: usize,
-        /// Write a per-tick CSV trace of each trial into this folder.
+        /// Write a per-tick CSV trace of each trial into this folder (trace-seed-K.csv, with
+        /// the trial's summary beside it as trace-seed-K.json); `tacdiff trace plot` draws one.
         #[arg(long, value_name = "DIR")]
         trace: Option<PathBuf>,
         /// Print a JSON summary instead of the table.
@@ -116,14 +135,19 @@ pub enum Command {
         /// rerun+http:// URL.
         #[arg(long, value_name = "ADDR")]
         rerun_connect: Option<String>,
+        /// Fail (exit 1) when fewer than this fraction of the trials succeed, 0..=1; trials that
+        /// could not run count as failures.
+        #[arg(long, value_name = "RATE", value_parser = parse_rate)]
+        min_success: Option<f64>,
     },
     /// Tune the expert's parameters by CMA-ES over seeded trials; cost time/15 on success,
     /// 1 + pose error on failure. The search space follows the tree: an `expert_insert` action
     /// gives the reference's 18 (6 amplitudes, 5 frequencies, 5 phases, 2 stiffnesses), a
     /// `corner_insert` action (the shipped expert) 12 of its timings, offsets and forces.
-    /// Writes the best parameters as YAML.
-    ///
+    /// Prints the best parameters as YAML (the action's `params:`, named as in the tree), or with
+    /// --out writes a task and its tree that run as they are. Example:
     ///   tacdiff optimize trees/tasks/cuboid-expert.yaml --generations 20 --population 12 --out best.yaml
+    ///   tacdiff run best.yaml --trials 100   # the tuned tree is best.tree.yaml
     Optimize {
         /// The task file (its tree must contain an `expert_insert` or `corner_insert` action).
         task: PathBuf,
@@ -148,7 +172,9 @@ pub enum Command {
         /// Initial CMA-ES step size, as a fraction of each parameter's range.
         #[arg(long, default_value_t = 0.15, value_parser = parse_sigma)]
         sigma: f64,
-        /// Write the best parameters (YAML) here instead of printing them.
+        /// Write a task file here that runs the tuned skill as is (`tacdiff run FILE`): the task
+        /// with its tree replaced by STEM.tree.yaml beside it (the task's tree file, the tuned
+        /// action's parameters set); paths in both are rewritten to resolve from FILE's folder.
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
@@ -259,6 +285,12 @@ pub enum Command {
         /// What to do.
         #[command(subcommand)]
         action: DatasetCommand,
+    },
+    /// Inspect a per-tick trace CSV of `tacdiff run --trace DIR`.
+    Trace {
+        /// What to do.
+        #[command(subcommand)]
+        action: TraceCommand,
     },
     /// Benchmarks (speed is measured here, never in tests).
     Bench {
@@ -531,6 +563,24 @@ pub enum DatasetCommand {
         /// Also list every episode (seed, outcome, length).
         #[arg(long)]
         episodes: bool,
+    },
+}
+
+/// `tacdiff trace` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum TraceCommand {
+    /// Draw one trial's trace into a PNG: insertion depth, external wrench, and the feed-forward
+    /// wrench commanded against the policy's output, the active primitive shaded, the end reason
+    /// in the title (read from the trial summary `tacdiff run` writes beside the trace,
+    /// trace-seed-K.json). Example:
+    ///   tacdiff run trees/tasks/cuboid-expert.yaml --trials 1 --trace out/traces
+    ///   tacdiff trace plot out/traces/trace-seed-100000.csv -o trial.png
+    Plot {
+        /// The trace CSV (trace-seed-K.csv).
+        trace: PathBuf,
+        /// Output PNG (default: the trace's name with .png).
+        #[arg(short, long)]
+        out: Option<PathBuf>,
     },
 }
 

@@ -129,9 +129,10 @@ fn replay_task(dir: &Path, tree: &Path, dataset: &Path, column: &str) -> PathBuf
 }
 
 /// `n` trials from seed 0, the seeds `collect` records from (the task files' own seeds are the
-/// evaluation range).
+/// evaluation range). A replay that runs out of frames ends its trial in an error; when every
+/// trial does, `run` exits 1 saying so, and its summary is still printed.
 fn run_json(task: &Path, n: u64, trace_dir: &Path) -> Value {
-    let out = tacdiff(&[
+    let args = [
         "run",
         &task.display().to_string(),
         "--trials",
@@ -143,7 +144,20 @@ fn run_json(task: &Path, n: u64, trace_dir: &Path) -> Value {
         "--json",
         "--trace",
         &trace_dir.display().to_string(),
-    ]);
+    ];
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(args)
+        .current_dir(root())
+        .env_remove("TACDIFF_PLUGIN_PATH")
+        .env("CI", "1")
+        .output()
+        .expect("tacdiff runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() || (out.status.code() == Some(1) && stderr.contains("error: no trial ran: all")),
+        "tacdiff {args:?} failed: {}\n{stderr}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     serde_json::from_slice(&out.stdout).expect("json summary")
 }
 
@@ -278,7 +292,7 @@ fn the_replay_backend_refuses_what_it_cannot_play() {
         .output()
         .expect("tacdiff runs");
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
-    let reason = v["results"][0]["reason_text"].as_str().unwrap_or_default().to_string();
+    let reason = v["results"][0]["reason"]["text"].as_str().unwrap_or_default().to_string();
     assert!(reason.contains("no episode of the dataset was recorded from seed 50"), "{reason}");
     let _ = std::fs::remove_dir_all(&dir);
 }

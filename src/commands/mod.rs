@@ -15,9 +15,13 @@ mod robot;
 mod run;
 mod serve;
 mod sim;
+mod trace_csv;
+mod trace_plot;
 mod train;
 mod tree;
+mod tuned;
 mod validate;
+mod vocab;
 
 use crate::cli::Command;
 use std::process::ExitCode;
@@ -47,7 +51,24 @@ pub fn load_task_with(
         tracing::warn!("{e}");
     }
     Ok(match tacdiff_core::task::load_task(task, &overrides, &mut registry) {
-        Ok(t) => Ok((t, registry)),
+        Ok(t) => {
+            let libs: Vec<String> = t
+                .spec
+                .plugins
+                .iter()
+                .map(|l| tacdiff_core::tree::load::relative(&t.path, l).display().to_string())
+                .collect();
+            for e in registry.entries().iter().filter(|e| libs.contains(&e.source)) {
+                tracing::info!(
+                    "loaded {} plugin `{}` (API {}) from {} (the task's `plugins:`)",
+                    e.kind.as_str(),
+                    e.name,
+                    e.api_version,
+                    e.source
+                );
+            }
+            Ok((t, registry))
+        }
         Err(d) => Err(report(&d)),
     })
 }
@@ -56,9 +77,9 @@ pub fn load_task_with(
 pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
     match cmd {
         Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
-        Command::Run { task, trials, seed, set, jobs, trace, json, rerun, rerun_connect } => {
+        Command::Run { task, trials, seed, set, jobs, trace, json, rerun, rerun_connect, min_success } => {
             let rerun = rerun::Sink::from_flags(rerun, rerun_connect);
-            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json, rerun })
+            run::run(run::RunArgs { task, trials, seed, set, jobs, trace, json, rerun, min_success })
         }
         Command::Optimize { task, set, generations, population, seeds, base_seed, jobs, sigma, out } => {
             optimize::run(optimize::OptimizeArgs {
@@ -125,6 +146,9 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                     .unwrap_or_else(|| rerun::Sink::File(format!("episode-{episode}.rrd").into()));
                 dataset_view::view(&dir, episode, &sink)
             }
+        },
+        Command::Trace { action } => match action {
+            crate::cli::TraceCommand::Plot { trace, out } => trace_plot::run(&trace, out.as_deref()),
         },
         Command::Bench { what } => match what {
             crate::cli::BenchCommand::Inference { seconds, all_variants, json } => {

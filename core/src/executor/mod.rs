@@ -17,6 +17,7 @@ mod policy_runner;
 mod policy_worker;
 mod slot;
 mod trace;
+mod transitions;
 
 pub use disturbance::DisturbanceSpec;
 pub use end::{EndContext, EndReason};
@@ -24,6 +25,7 @@ pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy}
 pub use policy_worker::{CallError, PolicyWorker};
 pub use slot::SeqSlot;
 pub use trace::{Trace, TraceRow, TraceStatus};
+pub use transitions::{Transition, Transitions};
 
 use crate::command::{Command, FeedForward};
 use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
@@ -77,6 +79,10 @@ pub struct TrialOutcome {
     pub peaks: Peaks,
 }
 
+/// Room for a trial's leaf and phase changes ([`Executor::transitions`]); more are counted, not
+/// kept.
+pub const MAX_TRANSITIONS: usize = 1024;
+
 /// What the executor runs besides its plugins.
 #[derive(Clone, Debug)]
 pub struct ExecutorConfig {
@@ -108,6 +114,8 @@ pub struct Executor {
     config: ExecutorConfig,
     loop_state: LoopState,
     trace: Trace,
+    /// Leaf and phase changes of the last trial, for logs after it.
+    transitions: Transitions,
     equivalent: Option<Equivalent>,
     disturbance: Option<Disturbance>,
     /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
@@ -263,6 +271,7 @@ impl Executor {
             config,
             loop_state,
             trace,
+            transitions: Transitions::with_capacity(MAX_TRANSITIONS),
             equivalent: None,
             disturbance: None,
             policy_needs_real_time,
@@ -298,6 +307,16 @@ impl Executor {
         &self.trace
     }
 
+    /// The leaf and phase changes of the last trial (recorded whether or not `record_trace`).
+    pub fn transitions(&self) -> &Transitions {
+        &self.transitions
+    }
+
+    /// A leaf's label (`push_insert`), as the trace names it.
+    pub fn leaf_label(&self, leaf: u32) -> &str {
+        self.trace.leaf_labels.get(leaf as usize).map_or("?", String::as_str)
+    }
+
     /// The tree.
     pub fn tree(&self) -> &TreeRuntime {
         &self.tree
@@ -317,6 +336,7 @@ impl Executor {
         let judged_hole = setup.true_hole.unwrap_or(self.config.hole);
         self.tree.reset();
         self.trace.clear();
+        self.transitions.clear();
         if let Some(eq) = self.equivalent.as_mut() {
             eq.started = false;
         }
@@ -399,7 +419,9 @@ impl Executor {
             let t0 = Instant::now();
             let result = self.compute(time_s);
             if let Some(leaf) = self.tree.active_leaf() {
-                last_leaf = Some((leaf, self.tree.active_phase()));
+                let phase = self.tree.active_phase();
+                self.transitions.note(time_s, leaf, phase);
+                last_leaf = Some((leaf, phase));
             }
             let ls = &mut self.loop_state;
             let elapsed = t0.elapsed().as_nanos() as u64;
