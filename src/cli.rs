@@ -419,10 +419,16 @@ pub enum RobotCommand {
     /// can take a new motion afterwards. Some errors need recovery from Desk instead.
     ///
     ///   tacdiff robot recover --address 172.16.0.2
+    ///
+    /// The FCI takes one client at a time: with another connected (a running trial, Desk's
+    /// apps) the robot never answers, and this gives up after --timeout-s with an error.
     Recover {
         /// The robot's FCI address: host or host:port.
         #[arg(long)]
         address: String,
+        /// How long to wait for the robot's answer [s].
+        #[arg(long, default_value_t = 5.0)]
+        timeout_s: f64,
     },
 }
 

@@ -445,6 +445,29 @@ fn in_real_time_a_policy_that_stops_answering_trips_the_action_age_limit() {
     assert!(out.time_s < 0.5, "ran {} s", out.time_s);
 }
 
+#[test]
+fn a_stop_requested_from_another_thread_ends_the_trial_through_the_defined_stop() {
+    let filter = Box::new(tacdiff_filter_hold::HoldFilter);
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let mut exec = realtime_executor(&calls, filter, &[], 5.0);
+    let stop = tacdiff_core::stop::StopRequest::new();
+    exec.set_stop_request(stop.clone());
+    let asker = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        stop.request();
+    });
+    let out = exec.run_trial(0).expect("runs");
+    asker.join().expect("asker");
+    assert_eq!(out.reason, EndReason::Fault(tacdiff_core::safety::Fault::StopRequested), "{}", out.reason);
+    // Asked 0.2 s of wall time into a 5 s trial (the paced clock lags it on a loaded machine);
+    // ended after the 50 ms stop, long before the limit.
+    assert!(out.time_s > 0.05 && out.time_s < 1.0, "ended at {} s", out.time_s);
+    let rows = &exec.trace().rows;
+    let stopping = rows.iter().filter(|r| r.phase == "stop").count();
+    assert!((45..=55).contains(&stopping), "{stopping} ticks of the defined stop");
+    assert_eq!(rows.last().map(|r| r.phase), Some("stop"));
+}
+
 /// A filter that spends `ms` of wall time per step on the 1 kHz thread.
 struct SlowFilter(u64);
 

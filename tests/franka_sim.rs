@@ -16,10 +16,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
-use tacdiff_core::driver::{DriverError, RobotDriver};
+use tacdiff_core::driver::{DriverError, LinkReport, RobotDriver};
 use tacdiff_core::params::{ParamValue, Params};
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::spatial::JointVector;
+use tacdiff_core::stop::StopRequest;
 use tacdiff_driver_franka::{FrankaConfig, FrankaDriver, PARAMS};
 
 /// One server at a time: the tests share two cores with the server's 1 kHz physics loop.
@@ -173,8 +174,7 @@ fn cuboid_expert_against_franka_sim() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let mut successes = 0;
     let mut ended_by_robot = 0;
-    let mut violations = 0u64;
-    let mut ticks = 0u64;
+    let mut link = LinkReport { min_success_rate: 1.0, ..LinkReport::default() };
     for seed in 100_000..100_000 + trials {
         let (scene, start_q, tip) = export(&dir, seed);
         let port = free_port();
@@ -183,6 +183,8 @@ fn cuboid_expert_against_franka_sim() {
             .current_dir(root())
             .env("RUST_LOG", "tacdiff_driver_franka=info")
             .args(["run", "trees/tasks/cuboid-expert.yaml", "--trials", "1", "--seed", &seed.to_string()])
+            .arg("--trace")
+            .arg(dir.join("traces"))
             .args(["--set", "driver.plugin=franka"])
             .args(["--set", &format!("driver.params.address=127.0.0.1:{port}")])
             .args(["--set", "driver.params.realtime=ignore"])
@@ -216,25 +218,44 @@ fn cuboid_expert_against_franka_sim() {
         if row.contains("robot stopped the motion") {
             ended_by_robot += 1;
         }
-        // "franka: N ticks, M communication-constraint violations ..."
-        let stats =
-            stderr.lines().find(|l| l.contains("communication-constraint violations")).unwrap_or_default();
-        println!("  {}", stats.split("franka: ").nth(1).unwrap_or("(no link figures)"));
-        let words: Vec<&str> = stats.split("franka: ").nth(1).unwrap_or_default().split(' ').collect();
-        ticks += words.first().and_then(|w| w.parse::<u64>().ok()).unwrap_or(0);
-        violations += words.get(2).and_then(|w| w.parse::<u64>().ok()).unwrap_or(0);
+        // "link: N states, L lost, R late replies, V communication-constraint violations, ..."
+        let stats = stdout.lines().find_map(|l| l.trim().strip_prefix("link: ")).unwrap_or_default();
+        println!("  link: {stats}");
+        let figure = |after: &str| -> u64 {
+            stats
+                .split(", ")
+                .find(|part| part.ends_with(after))
+                .and_then(|part| part.split(' ').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(0)
+        };
+        let trial = LinkReport {
+            ticks: figure(" states"),
+            lost_states: figure(" lost"),
+            late_replies: figure(" late replies"),
+            violations: figure(" communication-constraint violations"),
+            min_success_rate: stats.rsplit(' ').next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN),
+        };
+        link.merge(&trial);
         for l in server.drain().iter().filter(|l| l.contains("violat") || l.contains("ERROR")) {
             println!("  server: {l}");
         }
         // The driver's stack ran ticks through the real protocol: a row, the link figures and
         // the robot's time all came back.
-        assert!(!stats.is_empty(), "seed {seed}: no link figures in the log:\n{stderr}");
+        assert!(trial.ticks > 0, "seed {seed}: no link figures in the summary:\n{stdout}\n{stderr}");
+        // The robot's last states beside the trace: a header and one row per state, up to the
+        // ring's 500.
+        let recent = std::fs::read_to_string(dir.join("traces").join(format!("trace-seed-{seed}.robot.csv")))
+            .expect("the robot's last states are saved beside the trace");
+        let rows = recent.lines().count() - 1;
+        assert!(recent.starts_with("time_s,q1_rad,"), "{}", recent.lines().next().unwrap_or_default());
+        assert_eq!(rows as u64, trial.ticks.min(500), "rows of the robot's last states");
     }
     println!(
-        "franka-sim cuboid-expert: {successes} / {trials} succeeded; {ended_by_robot} ended by the robot; {ticks} ticks, {violations} communication-constraint violations"
+        "franka-sim cuboid-expert: {successes} / {trials} succeeded; {ended_by_robot} ended by the robot; link: {link}"
     );
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(ticks > 0, "no control tick reached the robot");
+    assert!(link.ticks > 0, "no control tick reached the robot");
 }
 
 fn driver(port: u16, extra: &[(&str, ParamValue)]) -> FrankaDriver {
@@ -381,4 +402,64 @@ fn non_finite_torques_are_refused_before_sending() {
     assert!(s.q.iter().all(|v| v.is_finite()));
     assert!((m.mass - m.mass.transpose()).norm() < 1e-9 && m.mass[(0, 0)] > 0.0);
     assert!(m.gravity.norm() > 1.0, "g(q) = {}", m.gravity);
+}
+
+#[test]
+fn a_stop_request_from_another_thread_ends_the_motion_on_the_control_thread() {
+    let _serial = serial();
+    let Some(srv) = idle_server("stop-request") else { return };
+    let mut d = driver(srv.1, &[]);
+    let stop = StopRequest::new();
+    d.watch_stop(&stop);
+    d.start_trial(0).expect("torque control starts");
+    let asker = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            stop.request();
+            Instant::now()
+        })
+    };
+    // An executor that ignores the flag (here: zero torques regardless): the control thread
+    // ends the motion itself once the grace for the executor's own stop has passed.
+    let (err, ticks) = run_until_error(&mut d, Duration::from_secs(5), |_| {});
+    let asked_at = asker.join().expect("asker");
+    let after = asked_at.elapsed();
+    d.finish_trial();
+    let err = err.expect("the stop request ends the trial");
+    println!("stop request after {ticks} ticks: {err}; ended {after:?} after the request");
+    assert!(err.to_string().contains("stop requested"), "{err}");
+    assert!(
+        after > Duration::from_millis(1400) && after < Duration::from_millis(2500),
+        "ended {after:?} after the request"
+    );
+    // The robot takes a new trial once the flag is cleared.
+    stop.clear();
+    d.start_trial(1).expect("a new trial starts");
+    let (err, ticks) = run_until_error(&mut d, Duration::from_millis(200), |_| {});
+    d.finish_trial();
+    assert!(err.is_none(), "{err:?}");
+    assert!(ticks > 50, "{ticks}");
+}
+
+#[test]
+fn recovery_gives_up_with_a_clear_error_while_another_client_holds_the_robot() {
+    let _serial = serial();
+    let Some(srv) = idle_server("held") else { return };
+    let d = driver(srv.1, &[]);
+    let started = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(["robot", "recover", "--address", &format!("127.0.0.1:{}", srv.1), "--timeout-s", "2"])
+        .output()
+        .expect("tacdiff runs");
+    let took = started.elapsed();
+    drop(d);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("recover while held: {:?} after {took:?}: {}", out.status.code(), stderr.trim());
+    assert!(!out.status.success(), "recovery claimed success while another client held the robot");
+    assert!(
+        stderr.contains("no answer from the robot") && stderr.contains("one client at a time"),
+        "{stderr}"
+    );
+    assert!(took < Duration::from_secs(5), "took {took:?}");
 }

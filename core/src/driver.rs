@@ -5,6 +5,8 @@ use crate::params::{ParamSpec, Params};
 use crate::plugin::PluginError;
 use crate::robot::{RobotModel, RobotState};
 use crate::spatial::{JointVector, Pose};
+use crate::stop::StopRequest;
+use serde::Serialize;
 use thiserror::Error;
 
 /// What the executor must know about a driver before it runs.
@@ -24,6 +26,51 @@ pub struct DriverInfo {
     /// Whether `write` advances simulated time (virtual clock) instead of the robot pacing the
     /// loop in real time.
     pub simulated: bool,
+    /// Ticks between the state a command answers and the tick the robot starts applying it: 0
+    /// when `write` applies the torque to the state `read` returned (the simulators), 1 on the
+    /// Franka (the FCI applies a command in the cycle after the state it answers). The executor
+    /// caps the damping at what a loop with this delay can carry ([`crate::delay`]).
+    pub command_delay_ticks: u32,
+}
+
+/// A real robot's link figures for one trial: what reached whom in time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct LinkReport {
+    /// Robot states received.
+    pub ticks: u64,
+    /// Robot ticks (1 ms each) whose state never reached this client (lost packets or a late
+    /// read), counted from the gaps in the robot's own clock.
+    pub lost_states: u64,
+    /// States the executor answered more than one period after they arrived: the robot counts
+    /// such a command as missing.
+    pub late_replies: u64,
+    /// Commands the robot reports it did not receive in time (from its command success rate,
+    /// summed over each 100 ms window): communication-constraint violations, whose run in a row
+    /// makes the robot abort the motion.
+    pub violations: u64,
+    /// The lowest command success rate the robot reported (1: every command arrived).
+    pub min_success_rate: f64,
+}
+
+impl std::fmt::Display for LinkReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} states, {} lost, {} late replies, {} communication-constraint violations, lowest command success rate {:.3}",
+            self.ticks, self.lost_states, self.late_replies, self.violations, self.min_success_rate
+        )
+    }
+}
+
+impl LinkReport {
+    /// Adds another trial's figures (the lowest success rate of both).
+    pub fn merge(&mut self, other: &LinkReport) {
+        self.ticks += other.ticks;
+        self.lost_states += other.lost_states;
+        self.late_replies += other.late_replies;
+        self.violations += other.violations;
+        self.min_success_rate = self.min_success_rate.min(other.min_success_rate);
+    }
 }
 
 /// What a trial starts from.
@@ -68,6 +115,26 @@ pub trait RobotDriver: Send {
     fn write(&mut self, tau: &JointVector) -> Result<(), DriverError>;
     /// Ends the trial (a real robot stops its motion here).
     fn finish_trial(&mut self) {}
+    /// The torque, without gravity, the robot applies from this client's commands when the
+    /// trial starts, if it reports one (the Franka's tau_J_d): the executor's first rate-limit
+    /// reference. Without it the executor takes tau_measured less g(q) when the robot adds
+    /// gravity, which holds only where tau_measured is a torque sensor's reading.
+    fn applied_torque(&self) -> Option<JointVector> {
+        None
+    }
+    /// The link figures of the last trial, for a driver on a network link.
+    fn link_report(&self) -> Option<LinkReport> {
+        None
+    }
+    /// The robot states the driver kept from the last ticks of the last trial (a fixed ring
+    /// buffer filled in the loop), as CSV text with a header, oldest first; written beside the
+    /// trial's trace so a fault can be looked at after the fact.
+    fn recent_states_csv(&self) -> Option<String> {
+        None
+    }
+    /// Gives the driver the run's stop flag, which a real-time driver's control thread checks
+    /// beside the executor (see [`StopRequest`]).
+    fn watch_stop(&mut self, _stop: &StopRequest) {}
 }
 
 /// Builds drivers of one kind from task parameters.

@@ -18,12 +18,14 @@ pub mod spatial;
 
 pub use nalgebra;
 pub mod control_law;
+pub mod delay;
 pub mod diag;
 pub mod executor;
 pub mod files;
 pub mod runner;
 pub mod safety;
 pub mod script;
+pub mod stop;
 pub mod success;
 pub mod task;
 pub mod timing;

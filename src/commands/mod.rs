@@ -109,7 +109,7 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),
         Command::Robot { action } => match action {
-            crate::cli::RobotCommand::Recover { address } => robot::recover(&address),
+            crate::cli::RobotCommand::Recover { address, timeout_s } => robot::recover(&address, timeout_s),
         },
         Command::Serve { model, listen, reply, backend, seed } => {
             serve::run(&model, &listen, &reply, &backend, seed)

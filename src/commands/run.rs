@@ -5,11 +5,14 @@ use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
+use tacdiff_core::driver::LinkReport;
 use tacdiff_core::executor::{Executor, Trace, TrialOutcome};
+use tacdiff_core::plugin::Registry;
 use tacdiff_core::runner::{TrialError, TrialJob, TrialSink};
+use tacdiff_core::stop::StopRequest;
 use tacdiff_core::task::LoadedTask;
 use tacdiff_core::timing::TickTimer;
 use tacdiff_recorder::schema::OBSERVATION_NAMES;
@@ -22,6 +25,44 @@ pub struct RunArgs {
     pub jobs: usize,
     pub trace: Option<PathBuf>,
     pub json: bool,
+}
+
+/// The run's stop flag, which SIGINT (Ctrl-C) and SIGTERM set.
+static STOP: OnceLock<StopRequest> = OnceLock::new();
+
+#[cfg(unix)]
+extern "C" fn on_signal(_: libc::c_int) {
+    if let Some(s) = STOP.get() {
+        s.request();
+    }
+    // A second Ctrl-C ends the process at once (a robot then stops on the lost link).
+    // SAFETY: signal(2) is async-signal-safe; SIG_DFL is a valid disposition.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+    }
+}
+
+/// Ctrl-C stops the trial in progress through the executor's defined stop (hold the pose, ramp
+/// the feed-forward out; the trial ends as `fault: stopped on request`) and runs no more.
+fn install_stop_handler() -> StopRequest {
+    let stop = STOP.get_or_init(StopRequest::new).clone();
+    stop.clear();
+    #[cfg(unix)]
+    // SAFETY: `on_signal` only reads a set OnceLock, stores to an atomic and calls signal(2),
+    // all async-signal-safe; it is a valid `extern "C" fn(c_int)`.
+    unsafe {
+        let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+    stop
+}
+
+/// The robot's last states (a real robot driver's ring buffer) beside the trace.
+fn write_recent_states(dir: &Path, seed: u64, csv: &str) -> std::io::Result<PathBuf> {
+    let path = dir.join(format!("trace-seed-{seed}.robot.csv"));
+    std::fs::write(&path, csv)?;
+    Ok(path)
 }
 
 fn write_trace(dir: &Path, seed: u64, trace: &Trace) -> std::io::Result<PathBuf> {
@@ -74,6 +115,7 @@ struct RunSink<'a> {
     bar: &'a ProgressBar,
     collected: Mutex<Collected>,
     successes: AtomicUsize,
+    stop: StopRequest,
 }
 
 impl RunSink<'_> {
@@ -88,25 +130,35 @@ impl RunSink<'_> {
 }
 
 impl TrialSink for RunSink<'_> {
+    fn prepare(&self, exec: &mut Executor, _registry: &Registry) -> Result<(), String> {
+        exec.set_stop_request(self.stop.clone());
+        Ok(())
+    }
+
     fn finished(&self, job: usize, o: TrialOutcome, exec: &Executor) -> ControlFlow<()> {
         let seed = self.seeds.get(job).copied().unwrap_or(o.seed);
-        if let Some(dir) = self.trace_dir
-            && let Err(e) = write_trace(dir, seed, exec.trace())
-        {
-            lock(&self.collected).errors.push(format!("trace of seed {seed}: {e}"));
+        if let Some(dir) = self.trace_dir {
+            if let Err(e) = write_trace(dir, seed, exec.trace()) {
+                lock(&self.collected).errors.push(format!("trace of seed {seed}: {e}"));
+            }
+            if let Some(csv) = exec.driver().recent_states_csv()
+                && let Err(e) = write_recent_states(dir, seed, &csv)
+            {
+                lock(&self.collected).errors.push(format!("robot states of seed {seed}: {e}"));
+            }
         }
         if o.success {
             self.successes.fetch_add(1, Ordering::Relaxed);
         }
         lock(&self.collected).outcomes.push(o);
         self.tick();
-        ControlFlow::Continue(())
+        if self.stop.is_requested() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
     }
 
     fn failed(&self, e: TrialError) -> ControlFlow<()> {
         lock(&self.collected).errors.push(format!("seed {}: {}", e.seed, e.message));
         self.tick();
-        ControlFlow::Continue(())
+        if self.stop.is_requested() { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
     }
 }
 
@@ -116,6 +168,7 @@ fn run_trials(
     jobs: usize,
     trace_dir: Option<&Path>,
     bar: &ProgressBar,
+    stop: StopRequest,
 ) -> Result<Collected, String> {
     let sink = RunSink {
         seeds,
@@ -123,6 +176,7 @@ fn run_trials(
         bar,
         collected: Mutex::new(Collected { outcomes: Vec::new(), errors: Vec::new() }),
         successes: AtomicUsize::new(0),
+        stop,
     };
     let trial_jobs: Vec<TrialJob> = seeds.iter().map(|&s| TrialJob::plain(0, s)).collect();
     let registry = || crate::registry::registry().0;
@@ -166,6 +220,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
     // Only draw for runs long enough to be worth watching.
     bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     let started = Instant::now();
+    let stop = install_stop_handler();
     let show = std::thread::scope(|s| {
         let b = bar.clone();
         let watcher = s.spawn(move || {
@@ -174,14 +229,30 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
                 b.set_draw_target(indicatif::ProgressDrawTarget::stderr());
             }
         });
-        let r = run_trials(&task, &seeds, args.jobs, trace_dir.as_deref(), &bar);
+        let r = run_trials(&task, &seeds, args.jobs, trace_dir.as_deref(), &bar, stop.clone());
         bar.finish_and_clear();
         let _ = watcher.join();
         r
     });
     let collected = show?;
     let wall = started.elapsed().as_secs_f64();
-    summarise(&task, &collected, wall, args.json, trace_dir.as_deref())
+    let code = summarise(&task, &collected, wall, args.json, trace_dir.as_deref())?;
+    if stop.is_requested() {
+        eprintln!("stopped on request after {} of {trials} trials", collected.outcomes.len());
+        // 128 + SIGINT, as a shell reports a process Ctrl-C ended.
+        return Ok(ExitCode::from(130));
+    }
+    Ok(code)
+}
+
+/// The link figures of all trials that have them, merged.
+fn merged_link(c: &Collected) -> Option<LinkReport> {
+    let mut it = c.outcomes.iter().filter_map(|o| o.link);
+    let mut total = it.next()?;
+    for l in it {
+        total.merge(&l);
+    }
+    Some(total)
 }
 
 fn summarise(
@@ -206,7 +277,7 @@ fn summarise(
         let results: Vec<_> = c
             .outcomes
             .iter()
-            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "end": o.end_text(), "ended_in": o.context, "peaks": o.peaks}))
+            .map(|o| serde_json::json!({"seed": o.seed, "success": o.success, "reason": o.reason, "time_s": o.time_s, "depth_m": o.depth_m, "goal_error": o.goal_error, "policy_inferences": o.inferences, "reason_text": o.reason.to_string(), "end": o.end_text(), "ended_in": o.context, "peaks": o.peaks, "damping_capped_ticks": o.damping_capped_ticks, "link": o.link}))
             .collect();
         let mut peaks = tacdiff_core::safety::Peaks::default();
         for o in &c.outcomes {
@@ -224,6 +295,7 @@ fn summarise(
             "wall_s": wall_s,
             "real_time_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
             "tick_compute_ns": {"median": timer.quantile_ns(0.5), "p99": timer.quantile_ns(0.99), "max": timer.max_ns(), "overruns": timer.overruns(), "ticks": timer.count()},
+            "link": merged_link(c),
             "errors": c.errors,
             "results": results,
         });
@@ -245,6 +317,12 @@ fn summarise(
                 o.depth_m * 1e3,
                 o.end_text()
             );
+            if let Some(l) = o.link {
+                println!("                link: {l}");
+            }
+        }
+        if let Some(l) = merged_link(c) {
+            println!("robot link, all trials: {l}");
         }
         println!(
             "tick compute (driver excluded): median {} ns, p99 {} ns, max {} ns, {} overruns of 1 ms in {} ticks",

@@ -25,7 +25,8 @@ pub use trace::{Trace, TraceRow};
 
 use crate::command::{Command, FeedForward};
 use crate::control_law::{LawInputs, TorqueLimits, cartesian_wrench, internal_wrench, torques_from_wrench};
-use crate::driver::{DriverError, RobotDriver};
+use crate::delay::cap_damping;
+use crate::driver::{DriverError, LinkReport, RobotDriver};
 use crate::filter::Filter;
 use crate::observation::{History, HolePose, Observation, ObservationHistory};
 use crate::policy::{Policy, PolicyContext};
@@ -34,6 +35,7 @@ use crate::robot::{RobotModel, RobotState};
 use crate::safety::{Fault, Limit, Monitor, Peaks, SafetyLimits, Source, Trip, Violation};
 use crate::script::{Condition, SignalValues, Signals};
 use crate::spatial::{Damping, JointVector, Pose, Stiffness, Wrench, damping_for, diagonal6, rotate6};
+use crate::stop::StopRequest;
 use crate::success::{SuccessSpec, depth, goal_error};
 use crate::timing::TickTimer;
 use crate::tree::TreeRuntime;
@@ -72,6 +74,11 @@ pub struct TrialOutcome {
     pub judged_hole: Pose,
     /// The largest commanded and measured values of the trial (before any stop).
     pub peaks: Peaks,
+    /// Ticks whose damping the executor capped for the driver's command delay
+    /// ([`crate::delay`]); 0 on a driver without delay.
+    pub damping_capped_ticks: u64,
+    /// The link figures of a real robot's trial ([`RobotDriver::link_report`]).
+    pub link: Option<LinkReport>,
 }
 
 /// What the executor runs besides its plugins.
@@ -109,6 +116,8 @@ pub struct Executor {
     /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
     /// moves onto its thread.
     policy_needs_real_time: bool,
+    /// Checked every tick: a stop asked for from outside the loop.
+    stop_request: Option<StopRequest>,
 }
 
 /// The reference of the equivalent action: the policy primitive whose own command (set-point,
@@ -152,6 +161,9 @@ struct LoopState {
     inference_deadline: Duration,
     action_age_ticks: u64,
     overruns_in_a_row: u32,
+    /// The driver's command delay [ticks], for the damping cap.
+    delay_ticks: u32,
+    damping_capped_ticks: u64,
 }
 
 /// A stop in progress: hold `pose`, ramp the feed-forward from `from` to zero.
@@ -246,6 +258,8 @@ impl Executor {
             inference_deadline: Duration::from_secs_f64(config.safety.inference_deadline_s),
             action_age_ticks: (config.safety.action_age_s / info.period_s).ceil() as u64,
             overruns_in_a_row: 0,
+            delay_ticks: info.command_delay_ticks,
+            damping_capped_ticks: 0,
         };
         Self {
             driver,
@@ -260,7 +274,21 @@ impl Executor {
             trace,
             equivalent: None,
             policy_needs_real_time,
+            stop_request: None,
         }
+    }
+
+    /// Stops the running trial, through the defined stop, when `stop` is requested (checked
+    /// once a tick); the driver gets the flag too ([`RobotDriver::watch_stop`]).
+    pub fn set_stop_request(&mut self, stop: StopRequest) {
+        self.driver.watch_stop(&stop);
+        self.stop_request = Some(stop);
+    }
+
+    /// The driver (for what it reports after a trial: [`RobotDriver::link_report`],
+    /// [`RobotDriver::recent_states_csv`]).
+    pub fn driver(&self) -> &dyn RobotDriver {
+        self.driver.as_ref()
     }
 
     /// Computes the equivalent action of every tick into the trace
@@ -356,6 +384,7 @@ impl Executor {
         ls.monitor.reset();
         ls.stop = None;
         ls.overruns_in_a_row = 0;
+        ls.damping_capped_ticks = 0;
         let limit_ticks = (self.config.time_limit_s / ls.period_s).round() as u64;
         let mut reason = early_end.clone().unwrap_or(EndReason::TimeLimit);
         let mut ticks = 0u64;
@@ -374,11 +403,16 @@ impl Executor {
             if first {
                 start_pose = ls.state.pose;
                 ls.command = Command::hold(ls.state.pose);
-                ls.tau_prev = ls.state.tau_measured
-                    - if ls.add_gravity { JointVector::zeros() } else { ls.model.gravity };
+                ls.tau_prev = self.driver.applied_torque().unwrap_or_else(|| {
+                    ls.state.tau_measured
+                        - if ls.add_gravity { JointVector::zeros() } else { ls.model.gravity }
+                });
                 first = false;
             }
             let time_s = ticks as f64 * ls.period_s;
+            if ls.stop.is_none() && self.stop_request.as_ref().is_some_and(StopRequest::is_requested) {
+                Self::begin_stop(ls, EndReason::Fault(Fault::StopRequested));
+            }
             let t0 = Instant::now();
             let result = self.compute(time_s);
             if let Some(leaf) = self.tree.active_leaf() {
@@ -437,6 +471,7 @@ impl Executor {
             }
         }
         self.driver.finish_trial();
+        let link = self.driver.link_report();
         let ls = &mut self.loop_state;
         if let Some(rt) = ls.realtime_policy.take() {
             self.policy = rt.stop();
@@ -467,6 +502,8 @@ impl Executor {
             end_pose: ls.state.pose,
             judged_hole,
             peaks: ls.monitor.peaks,
+            damping_capped_ticks: ls.damping_capped_ticks,
+            link,
         })
     }
 
@@ -637,11 +674,22 @@ impl Executor {
         let r_tcp = ls.state.pose.rotation.to_rotation_matrix();
         let mut f_base = Wrench::zeros();
         let mut wrench_tcp = Wrench::zeros();
+        let mut capped = false;
         for _ in 0..2 {
+            // The command's damping, capped for the driver's delay: a copy, so the command the
+            // primitive wrote (and the monitor checked) stays as written.
+            let mut command = ls.command;
+            capped |= cap_damping(
+                &mut command.damping,
+                command.pose.rotation.to_rotation_matrix().matrix(),
+                &ls.model,
+                ls.period_s,
+                ls.delay_ticks,
+            );
             f_base = cartesian_wrench(&LawInputs {
                 state: &ls.state,
                 model: &ls.model,
-                command: &ls.command,
+                command: &command,
                 feed_forward: &ls.feed_forward,
                 add_gravity: ls.add_gravity,
             });
@@ -656,6 +704,9 @@ impl Executor {
                     Self::stop_command(ls);
                 }
             }
+        }
+        if capped {
+            ls.damping_capped_ticks += 1;
         }
         if ls.monitor.saturate(&mut wrench_tcp) {
             // Only a clamped wrench goes back through the rotation: an unclamped one is sent
@@ -680,10 +731,18 @@ impl Executor {
                 }
                 match ticked {
                     Ok(()) => {
+                        let mut command = eq.command;
+                        cap_damping(
+                            &mut command.damping,
+                            command.pose.rotation.to_rotation_matrix().matrix(),
+                            &ls.model,
+                            ls.period_s,
+                            ls.delay_ticks,
+                        );
                         let f_ref = cartesian_wrench(&LawInputs {
                             state: &ls.state,
                             model: &ls.model,
-                            command: &eq.command,
+                            command: &command,
                             feed_forward: &Wrench::zeros(),
                             add_gravity: ls.add_gravity,
                         });

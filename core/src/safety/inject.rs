@@ -179,6 +179,18 @@ impl RobotDriver for FaultyDriver {
     fn finish_trial(&mut self) {
         self.inner.finish_trial();
     }
+    fn applied_torque(&self) -> Option<JointVector> {
+        self.inner.applied_torque()
+    }
+    fn link_report(&self) -> Option<crate::driver::LinkReport> {
+        self.inner.link_report()
+    }
+    fn recent_states_csv(&self) -> Option<String> {
+        self.inner.recent_states_csv()
+    }
+    fn watch_stop(&mut self, stop: &crate::stop::StopRequest) {
+        self.inner.watch_stop(stop);
+    }
 }
 
 struct FaultyFilter {

@@ -108,6 +108,9 @@ pub enum Fault {
         /// The robot's reason, as its client library reports it.
         reason: String,
     },
+    /// A stop was asked for from outside the loop (Ctrl-C in `tacdiff run`, another thread's
+    /// [`crate::stop::StopRequest`]); the executor held the pose and ramped the feed-forward out.
+    StopRequested,
 }
 
 fn unit(limit: Limit, axis: Option<u8>) -> &'static str {
@@ -199,6 +202,7 @@ impl fmt::Display for Fault {
             }
             Fault::Condition { message } => write!(f, "success condition failed to evaluate: {message}"),
             Fault::Robot { reason } => write!(f, "robot stopped the motion: {reason}"),
+            Fault::StopRequested => f.write_str("stopped on request (Ctrl-C or a stop from another thread)"),
         }
     }
 }

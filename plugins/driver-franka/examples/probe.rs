@@ -39,6 +39,7 @@ fn main() -> Result<(), String> {
         d.read(&mut s, &mut m).map_err(|e| e.to_string())?;
         if i == 0 {
             println!("q {:?}", s.q.as_slice());
+            println!("dq {:?}", s.dq.as_slice());
             println!("pose {}", s.pose.to_homogeneous());
             println!("gravity {:?}", m.gravity.as_slice());
             println!("jacobian {}", m.jacobian);

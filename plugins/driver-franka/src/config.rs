@@ -159,6 +159,21 @@ pub const PARAMS: &[ParamSpec] = &[
         500.0,
         "The observer's gain K_O: its estimate follows the external torque with time constant 1 / K_O",
     ),
+    ParamSpec::scalar(
+        "nullspace_damping_nms_rad",
+        "Nms/rad",
+        0.0,
+        0.0,
+        10.0,
+        "Joint damping in the null space of the TCP Jacobian, added to the executor's torques: the self-motion of the 7-joint arm is otherwise undamped under a Cartesian law (a robot's joint friction damps it; franka-sim starts each torque motion with one)",
+    ),
+    ParamSpec::integer(
+        "command_delay_ticks",
+        1,
+        0.0,
+        5.0,
+        "Control ticks between a state and the tick the robot applies the command answering it (1 on an FCI); the executor caps the Cartesian damping at what a loop with this delay can carry",
+    ),
     ParamSpec::text(
         "model",
         Some("robot"),
@@ -229,6 +244,10 @@ pub struct FrankaConfig {
     pub model: ModelSource,
     /// The momentum observer's gain [1/s] when it replaces the robot's wrench estimate.
     pub observer_gain: Option<f64>,
+    /// Ticks between a state and the tick its command acts.
+    pub command_delay_ticks: u32,
+    /// Null-space joint damping [Nms/rad].
+    pub nullspace_damping: f64,
 }
 
 impl FrankaConfig {
@@ -283,6 +302,8 @@ impl FrankaConfig {
             start_speed_rad_s: p.scalar("start_speed_rad_s"),
             model,
             observer_gain,
+            command_delay_ticks: p.integer("command_delay_ticks").clamp(0, 5) as u32,
+            nullspace_damping: p.scalar("nullspace_damping_nms_rad"),
         };
         for i in 0..7 {
             if config.torque_lower[i] > config.torque_upper[i] {

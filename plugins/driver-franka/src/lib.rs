@@ -19,19 +19,24 @@
 
 pub mod config;
 mod link;
+mod recent;
 
 pub use config::{FrankaConfig, PARAMS, READY_Q};
 pub use link::{LinkError, LinkStats};
 
 use link::{Link, LinkEnd, slot};
+use recent::RecentStates;
 use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
-use tacdiff_core::driver::{DriverContext, DriverError, DriverFactory, DriverInfo, RobotDriver, TrialSetup};
+use tacdiff_core::driver::{
+    DriverContext, DriverError, DriverFactory, DriverInfo, LinkReport, RobotDriver, TrialSetup,
+};
 use tacdiff_core::params::{ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::spatial::{Jacobian, JointMatrix, JointVector, Pose};
+use tacdiff_core::stop::StopRequest;
 
 /// Joint torque limits of FER and FR3 [Nm].
 pub const TAU_MAX: [f64; 7] = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0];
@@ -81,15 +86,34 @@ impl StopHandle {
 
 /// Automatic error recovery outside any trial (`tacdiff robot recover`): connects without
 /// configuring anything (a robot in a reflex may refuse setters) and clears the reflex. Returns
-/// the negotiated FCI version.
-pub fn recover(address: &str) -> Result<String, DriverError> {
-    let robot =
-        franka::Robot::with_options(address, franka::RobotOptions::new(franka::RealtimeConfig::Ignore))
-            .map_err(|e| DriverError::Setup(format!("cannot connect to the robot at {address}: {e}")))?;
-    robot
-        .automatic_error_recovery()
-        .map_err(|e| DriverError::Fault(format!("automatic error recovery failed: {e}")))?;
-    Ok(format!("{:?}", robot.fci_version()))
+/// the negotiated FCI version. Gives up after `timeout` without an answer: an FCI that another
+/// client holds accepts the connection and never answers it.
+pub fn recover(address: &str, timeout: Duration) -> Result<String, DriverError> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let addr = address.to_string();
+    // Detached: on a timeout it stays blocked in the connect until the process ends.
+    thread::Builder::new()
+        .name("franka-recover".into())
+        .spawn(move || {
+            let r =
+                franka::Robot::with_options(&addr, franka::RobotOptions::new(franka::RealtimeConfig::Ignore))
+                    .map_err(|e| DriverError::Setup(format!("cannot connect to the robot at {addr}: {e}")))
+                    .and_then(|robot| {
+                        robot.automatic_error_recovery().map_err(|e| {
+                            DriverError::Fault(format!("automatic error recovery failed: {e}"))
+                        })?;
+                        Ok(format!("{:?}", robot.fci_version()))
+                    });
+            let _ = tx.send(r);
+        })
+        .map_err(|e| DriverError::Setup(format!("cannot start the recovery thread: {e}")))?;
+    match rx.recv_timeout(timeout) {
+        Ok(r) => r,
+        Err(_) => Err(DriverError::Setup(format!(
+            "no answer from the robot at {address} within {:.1} s; the FCI takes one client at a time: is another program (a running trial, a second tacdiff, Desk's own apps) connected to it?",
+            timeout.as_secs_f64()
+        ))),
+    }
 }
 
 /// A connected Franka.
@@ -103,6 +127,12 @@ pub struct FrankaDriver {
     running: bool,
     last_stats: LinkStats,
     buf: [f64; 49],
+    /// The last states and commands of the trial, for [`RobotDriver::recent_states_csv`].
+    recent: RecentStates,
+    /// Null-space joint damping [Nms/rad], with the last state's Jacobian and joint velocity.
+    nullspace_damping: f64,
+    jacobian: Jacobian,
+    dq: JointVector,
 }
 
 impl FrankaDriver {
@@ -120,6 +150,7 @@ impl FrankaDriver {
                 torque_rate_limit: config.torque_rate_nm_s.min(TAU_RATE_MAX),
                 adds_gravity: true,
                 simulated: false,
+                command_delay_ticks: config.command_delay_ticks,
             },
             link,
             seen: 0,
@@ -127,6 +158,10 @@ impl FrankaDriver {
             running: false,
             last_stats: LinkStats::default(),
             buf: [0.0; 49],
+            recent: RecentStates::new(),
+            nullspace_damping: config.nullspace_damping,
+            jacobian: Jacobian::zeros(),
+            dq: JointVector::zeros(),
         })
     }
 
@@ -154,6 +189,10 @@ impl FrankaDriver {
         match self.link.exchange.end_reason() {
             Some(LinkEnd::Robot(r)) => DriverError::Robot(r),
             Some(LinkEnd::Link(r)) => DriverError::Fault(format!("communication with the robot lost: {r}")),
+            Some(LinkEnd::Stopped) => DriverError::Fault(format!(
+                "stop requested: the control thread ended the motion with zero torque, the executor had not within {:.1} s",
+                link::STOP_GRACE.as_secs_f64()
+            )),
             None => DriverError::Fault("the motion ended".into()),
         }
     }
@@ -170,6 +209,7 @@ impl RobotDriver for FrankaDriver {
         }
         self.seen = self.link.exchange.state_seq();
         self.t0 = None;
+        self.recent.clear();
         self.link.start().map_err(DriverError::Setup)?;
         self.running = true;
         // A real robot cannot know where the hole truly is: trials are judged against the
@@ -217,6 +257,17 @@ impl RobotDriver for FrankaDriver {
         ex.get(slot::JBODY, &mut self.buf[..42]);
         model.body_jacobian = Jacobian::from_column_slice(&self.buf[..42]);
         state.twist = model.jacobian * state.dq;
+        self.jacobian = model.jacobian;
+        self.dq = state.dq;
+        let row = self.recent.next_row();
+        row[0] = state.time_s;
+        row[1..8].copy_from_slice(state.q.as_slice());
+        row[8..15].copy_from_slice(state.dq.as_slice());
+        row[15..22].copy_from_slice(state.tau_measured.as_slice());
+        ex.get(slot::TAU_D, &mut row[22..29]);
+        row[36..42].copy_from_slice(state.external_wrench.as_slice());
+        row[42..45].copy_from_slice(state.pose.translation.vector.as_slice());
+        row[45] = ex.get1(slot::RATE);
         Ok(())
     }
 
@@ -234,6 +285,13 @@ impl RobotDriver for FrankaDriver {
         }
         let mut t = [0.0; 7];
         t.copy_from_slice(tau.as_slice());
+        if self.nullspace_damping > 0.0 {
+            let ns = nullspace_damping(&self.jacobian, &self.dq, self.nullspace_damping);
+            for (a, b) in t.iter_mut().zip(ns.iter()) {
+                *a += b;
+            }
+        }
+        self.recent.current_row()[29..36].copy_from_slice(&t);
         ex.answer(self.seen, &t);
         self.link.link_thread.unpark();
         Ok(())
@@ -252,13 +310,36 @@ impl RobotDriver for FrankaDriver {
         }
         self.running = false;
         self.last_stats = ex.stats();
-        let s = self.last_stats;
-        tracing::info!(
-            "franka: {} ticks, {} communication-constraint violations (robot ticks with no state here), lowest command success rate {:.3}",
-            s.ticks,
-            s.missed_ticks,
-            s.min_success_rate
-        );
+        tracing::info!("franka: {}", self.last_stats);
+    }
+
+    fn applied_torque(&self) -> Option<JointVector> {
+        let mut t = [0.0; 7];
+        self.link.exchange.get(slot::TAU_D, &mut t);
+        Some(JointVector::from_column_slice(&t))
+    }
+
+    fn link_report(&self) -> Option<LinkReport> {
+        Some(self.last_stats())
+    }
+
+    fn recent_states_csv(&self) -> Option<String> {
+        Some(self.recent.csv())
+    }
+
+    fn watch_stop(&mut self, stop: &StopRequest) {
+        // Set once per connection: the executor hands over its flag before the first trial.
+        let _ = self.link.exchange.stop.set(stop.clone());
+    }
+}
+
+/// -(I - J^T (J J^T)^-1 J) D dq: joint damping projected so that it exerts no static wrench at
+/// the TCP (the kinematic null-space projector). Zero where J J^T is singular.
+fn nullspace_damping(jacobian: &Jacobian, dq: &JointVector, damping: f64) -> JointVector {
+    let v = -dq * damping;
+    match (jacobian * jacobian.transpose()).cholesky() {
+        Some(c) => v - jacobian.transpose() * c.solve(&(jacobian * v)),
+        None => JointVector::zeros(),
     }
 }
 
@@ -272,6 +353,18 @@ fn pose_from_column_major(m: &[f64]) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nullspace_damping_exerts_no_wrench_at_the_tcp() {
+        let j = Jacobian::from_fn(|r, c| ((r * 7 + c) as f64 * 0.61).sin() + if r == c { 1.5 } else { 0.0 });
+        let dq = JointVector::from_column_slice(&[0.3, -0.1, -0.3, 0.05, 0.1, 0.08, -0.1]);
+        let tau = nullspace_damping(&j, &dq, 2.0);
+        // No TCP wrench: the least-squares F with J^T F = tau, (J J^T)^-1 J tau, is zero.
+        let f = (j * j.transpose()).cholesky().expect("full rank").solve(&(j * tau));
+        assert!(f.norm() < 1e-9, "{f}");
+        // It opposes the self-motion: power dq^T tau is negative.
+        assert!(dq.dot(&tau) < 0.0);
+    }
 
     #[test]
     fn column_major_pose() {

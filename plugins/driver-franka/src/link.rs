@@ -15,10 +15,11 @@ use franka::{
     RobotState, Torques,
 };
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::{self, JoinHandle, Thread};
 use std::time::{Duration, Instant};
+use tacdiff_core::stop::StopRequest;
 
 /// Offsets of the per-tick values in [`Exchange::slots`].
 pub(crate) mod slot {
@@ -44,8 +45,12 @@ pub(crate) mod slot {
     pub const JAC: usize = 107;
     /// Body Jacobian of the EE, column-major 6x7.
     pub const JBODY: usize = 149;
+    /// tau_J_d: the torque the robot applies from the last command, without gravity [Nm].
+    pub const TAU_D: usize = 191;
+    /// control_command_success_rate.
+    pub const RATE: usize = 198;
     /// Total.
-    pub const LEN: usize = 191;
+    pub const LEN: usize = 199;
 }
 
 /// How the motion ended, when it did not end on the executor's request.
@@ -55,21 +60,18 @@ pub(crate) enum LinkEnd {
     Robot(String),
     /// The link failed (network, protocol, no command from the executor).
     Link(String),
+    /// A stop was requested and the executor had not ended the motion [`STOP_GRACE`] later:
+    /// the control thread ended it with zero torque.
+    Stopped,
 }
 
-/// Per-trial link statistics.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LinkStats {
-    /// States received in the trial.
-    pub ticks: u64,
-    /// Communication-constraint violations: robot ticks (1 ms each) for which no state reached
-    /// this client, counted from the gaps in the robot's own clock. Each is a command the robot
-    /// did not get in time; libfranka's most reported failure is the reflex these cause.
-    pub missed_ticks: u64,
-    /// The lowest `control_command_success_rate` the robot reported after the motion's first
-    /// 100 ticks (1: every command arrived).
-    pub min_success_rate: f64,
-}
+/// How long after a stop request the control thread waits for the executor's defined stop
+/// (hold, ramp, finish) before it ends the motion itself with zero torque: beyond the longest
+/// stop ramp the safety limits allow (1 s).
+pub(crate) const STOP_GRACE: Duration = Duration::from_millis(1500);
+
+/// Per-trial link statistics (see [`tacdiff_core::driver::LinkReport`] for each field).
+pub type LinkStats = tacdiff_core::driver::LinkReport;
 
 /// The shared hand-over state.
 pub(crate) struct Exchange {
@@ -87,7 +89,11 @@ pub(crate) struct Exchange {
     end: Mutex<Option<LinkEnd>>,
     ticks: AtomicU64,
     missed: AtomicU64,
+    late: AtomicU64,
+    violations: AtomicU64,
     min_rate: AtomicU64,
+    /// The run's stop flag, set once by the executor ([`tacdiff_core::stop::StopRequest`]).
+    pub(crate) stop: OnceLock<StopRequest>,
 }
 
 impl Exchange {
@@ -102,7 +108,10 @@ impl Exchange {
             end: Mutex::new(None),
             ticks: AtomicU64::new(0),
             missed: AtomicU64::new(0),
+            late: AtomicU64::new(0),
+            violations: AtomicU64::new(0),
             min_rate: AtomicU64::new(1f64.to_bits()),
+            stop: OnceLock::new(),
         }
     }
 
@@ -152,7 +161,9 @@ impl Exchange {
     pub(crate) fn stats(&self) -> LinkStats {
         LinkStats {
             ticks: self.ticks.load(Ordering::Relaxed),
-            missed_ticks: self.missed.load(Ordering::Relaxed),
+            lost_states: self.missed.load(Ordering::Relaxed),
+            late_replies: self.late.load(Ordering::Relaxed),
+            violations: self.violations.load(Ordering::Relaxed),
             min_success_rate: f64::from_bits(self.min_rate.load(Ordering::Relaxed)),
         }
     }
@@ -183,6 +194,19 @@ pub(crate) struct Link {
     thread: Option<JoinHandle<()>>,
     pub(crate) link_thread: Thread,
     pub(crate) fci_version: String,
+}
+
+/// How long connecting and configuring may take before the robot is called unreachable [s].
+/// An FCI answers in milliseconds; one that another client holds accepts the connection and
+/// never answers the handshake.
+pub(crate) const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The error of a robot that accepted the connection and did not answer.
+pub(crate) fn no_answer(address: &str) -> String {
+    format!(
+        "cannot connect to the robot at {address}: no answer within {} s; the FCI takes one client at a time: is another program (a running trial, a second `tacdiff`, Desk's own apps) connected to it?",
+        CONNECT_TIMEOUT.as_secs()
+    )
 }
 
 /// Why the link could not be set up.
@@ -222,7 +246,7 @@ impl Link {
             })
             .map_err(|e| LinkError::Setup(format!("cannot start the control thread: {e}")))?;
         let link_thread = thread.thread().clone();
-        match ready_rx.recv() {
+        match ready_rx.recv_timeout(CONNECT_TIMEOUT) {
             Ok(Ok((robot, fci_version))) => Ok(Self {
                 exchange,
                 robot,
@@ -235,7 +259,9 @@ impl Link {
                 let _ = thread.join();
                 Err(LinkError::Setup(e))
             }
-            Err(_) => {
+            // The thread stays blocked in the connect; it holds nothing of this process's.
+            Err(RecvTimeoutError::Timeout) => Err(LinkError::Setup(no_answer(&config.address))),
+            Err(RecvTimeoutError::Disconnected) => {
                 let _ = thread.join();
                 Err(LinkError::Setup("the control thread ended before connecting".into()))
             }
@@ -332,6 +358,8 @@ fn serve(robot: &Robot, model: &Model, cfg: &FrankaConfig, ex: &Exchange, reques
                 ex.finish.store(false, Ordering::Release);
                 ex.ticks.store(0, Ordering::Relaxed);
                 ex.missed.store(0, Ordering::Relaxed);
+                ex.late.store(0, Ordering::Relaxed);
+                ex.violations.store(0, Ordering::Relaxed);
                 ex.min_rate.store(1f64.to_bits(), Ordering::Relaxed);
                 if cfg.move_to_start
                     && let Err(e) = move_to_with_retry(robot, cfg)
@@ -434,6 +462,8 @@ fn torque_loop(
     let mut prev_ms: Option<u64> = None;
     let mut observer = cfg.observer_gain.map(Observer::new);
     let mut last_time_ms: Option<u64> = None;
+    let mut stop_since: Option<Instant> = None;
+    let stop = ex.stop.get();
     loop {
         let (state, _) = match ctl.read_once() {
             Ok(s) => s,
@@ -450,10 +480,17 @@ fn torque_loop(
         let rate = state.control_command_success_rate;
         // The robot's rate is over its last 100 commands; before 100 ticks of this motion it
         // still counts cycles from before the motion started (franka-sim reports 0 there).
-        if ex.ticks.load(Ordering::Relaxed) > 100
-            && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed))
-        {
-            ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
+        if ex.ticks.load(Ordering::Relaxed) > 100 {
+            if rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed)) {
+                ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
+            }
+            // Each 100 ms window of robot time: the commands the rate says it missed.
+            if let Some(prev) = prev_ms
+                && now_ms / 100 != prev / 100
+            {
+                let missed = ((1.0 - rate.clamp(0.0, 1.0)) * 100.0).round() as u64;
+                ex.violations.fetch_add(missed, Ordering::Relaxed);
+            }
         }
         let dt_s = last_time_ms.zip(prev_ms).map_or(0.001, |(now, prev)| (now - prev) as f64 * 1e-3);
         prev_ms = last_time_ms;
@@ -468,12 +505,20 @@ fn torque_loop(
         let mut spins = 0u32;
         loop {
             if ex.cmd_seq.load(Ordering::Acquire) == seq {
+                if waited.elapsed() > Duration::from_millis(1) {
+                    ex.late.fetch_add(1, Ordering::Relaxed);
+                }
                 break;
             }
-            if ex.finish.load(Ordering::Acquire) {
+            if stop_since.is_none() && stop.is_some_and(StopRequest::is_requested) {
+                stop_since = Some(Instant::now());
+            }
+            let stop_overdue = stop_since.is_some_and(|t| t.elapsed() > STOP_GRACE);
+            if stop_overdue || ex.finish.load(Ordering::Acquire) {
                 // Zero torque: the robot's own gravity compensation alone, then the motion ends.
                 let done = franka::motion_finished(Torques::new([0.0; 7]));
                 return match ctl.write_once(&done) {
+                    Ok(()) if stop_overdue => Some(LinkEnd::Stopped),
                     Ok(()) => None,
                     Err(e) => Some(classify(&e)),
                 };
@@ -488,6 +533,16 @@ fn torque_loop(
                 // The executor is gone or stuck: dropping `ctl` cancels the motion.
                 return Some(LinkEnd::Link("no torque command from the executor for 100 ms".into()));
             }
+        }
+        if stop_since.is_none() && stop.is_some_and(StopRequest::is_requested) {
+            stop_since = Some(Instant::now());
+        }
+        if stop_since.is_some_and(|t| t.elapsed() > STOP_GRACE) {
+            let done = franka::motion_finished(Torques::new([0.0; 7]));
+            return match ctl.write_once(&done) {
+                Ok(()) => Some(LinkEnd::Stopped),
+                Err(e) => Some(classify(&e)),
+            };
         }
         let mut tau = [0.0; 7];
         for (t, s) in tau.iter_mut().zip(&ex.tau) {
@@ -579,6 +634,8 @@ fn publish(
     ex.put(slot::Q, &state.q);
     ex.put(slot::DQ, &state.dq);
     ex.put(slot::TAU, &state.tau_J);
+    ex.put(slot::TAU_D, &state.tau_J_d);
+    ex.put(slot::RATE, &[state.control_command_success_rate]);
     // The pose from the model's forward kinematics rather than O_T_EE: on a robot the two
     // agree, and the model's is the frame its Jacobians describe; franka-sim publishes O_T_EE
     // at link 7 instead of the flange, 0.107 m short.

@@ -195,6 +195,7 @@ pub fn driver_info() -> DriverInfo {
         torque_rate_limit: panda::TAU_RATE_MAX,
         adds_gravity: true,
         simulated: true,
+        command_delay_ticks: 0,
     }
 }
 

@@ -52,6 +52,7 @@ impl PointMass {
                 torque_rate_limit: 100_000.0,
                 adds_gravity: false,
                 simulated: true,
+                command_delay_ticks: 0,
             },
             mass_kg: params.scalar("mass_kg"),
             inertia: params.scalar("inertia_kg_m2"),
