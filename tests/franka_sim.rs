@@ -247,9 +247,11 @@ fn cuboid_expert_against_franka_sim() {
         // ring's 500.
         let recent = std::fs::read_to_string(dir.join("traces").join(format!("trace-seed-{seed}.robot.csv")))
             .expect("the robot's last states are saved beside the trace");
-        let rows = recent.lines().count() - 1;
+        let rows = recent.lines().count() as u64 - 1;
         assert!(recent.starts_with("time_s,q1_rad,"), "{}", recent.lines().next().unwrap_or_default());
-        assert_eq!(rows as u64, trial.ticks.min(500), "rows of the robot's last states");
+        // The state that arrives while the executor finishes the trial is counted, never read.
+        let kept = trial.ticks.min(500);
+        assert!(rows <= kept && rows + 1 >= kept, "{rows} rows of the robot's last states, {kept} expected");
     }
     println!(
         "franka-sim cuboid-expert: {successes} / {trials} succeeded; {ended_by_robot} ended by the robot; link: {link}"

@@ -44,9 +44,9 @@ pub struct LinkReport {
     /// States the executor answered more than one period after they arrived: the robot counts
     /// such a command as missing.
     pub late_replies: u64,
-    /// Commands the robot reports it did not receive in time (from its command success rate,
-    /// summed over each 100 ms window): communication-constraint violations, whose run in a row
-    /// makes the robot abort the motion.
+    /// Commands the robot reports it did not receive in time (each rise of the misses in its
+    /// 100-command success-rate window; a lower bound): communication-constraint violations,
+    /// whose run in a row makes the robot abort the motion.
     pub violations: u64,
     /// The lowest command success rate the robot reported (1: every command arrived).
     pub min_success_rate: f64,

@@ -378,20 +378,28 @@ fn serve(robot: &Robot, model: &Model, cfg: &FrankaConfig, ex: &Exchange, reques
     }
 }
 
+/// Tries of the start move.
+const START_MOVE_TRIES: u32 = 3;
+
 /// The start move; after a reflex (a few lost packets on a loaded host make the robot see an
-/// acceleration step in the set-points) it recovers and tries once more from where the arm
-/// stopped. There is no contact in this move, so a second try is safe.
+/// acceleration step in the set-points) it recovers and tries again from where the arm
+/// stopped, [`START_MOVE_TRIES`] times in all. There is no contact in this move, so another
+/// try is safe; measured against franka-sim on a loaded 2-core host, one retry was not always
+/// enough (1 start of 10 failed twice).
 fn move_to_with_retry(robot: &Robot, cfg: &FrankaConfig) -> Result<(), FrankaError> {
-    match move_to(robot, &cfg.start_q, cfg.start_speed_rad_s) {
-        Err(FrankaError::Control(c)) => {
-            tracing::warn!(
-                "franka: the move to start_q was aborted ({}); recovering and retrying once",
-                c.message
-            );
-            robot.automatic_error_recovery()?;
-            move_to(robot, &cfg.start_q, cfg.start_speed_rad_s)
+    let mut tries = 1;
+    loop {
+        match move_to(robot, &cfg.start_q, cfg.start_speed_rad_s) {
+            Err(FrankaError::Control(c)) if tries < START_MOVE_TRIES => {
+                tracing::warn!(
+                    "franka: the move to start_q was aborted ({}); recovering and retrying ({tries} of {START_MOVE_TRIES})",
+                    c.message
+                );
+                robot.automatic_error_recovery()?;
+                tries += 1;
+            }
+            other => return other,
         }
-        other => other,
     }
 }
 
@@ -463,6 +471,7 @@ fn torque_loop(
     let mut observer = cfg.observer_gain.map(Observer::new);
     let mut last_time_ms: Option<u64> = None;
     let mut stop_since: Option<Instant> = None;
+    let mut prev_misses: Option<u64> = None;
     let stop = ex.stop.get();
     loop {
         let (state, _) = match ctl.read_once() {
@@ -480,18 +489,20 @@ fn torque_loop(
         let rate = state.control_command_success_rate;
         // The robot's rate is over its last 100 commands; before 100 ticks of this motion it
         // still counts cycles from before the motion started (franka-sim reports 0 there).
-        if ex.ticks.load(Ordering::Relaxed) > 100 {
-            if rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed)) {
-                ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
-            }
-            // Each 100 ms window of robot time: the commands the rate says it missed.
-            if let Some(prev) = prev_ms
-                && now_ms / 100 != prev / 100
-            {
-                let missed = ((1.0 - rate.clamp(0.0, 1.0)) * 100.0).round() as u64;
-                ex.violations.fetch_add(missed, Ordering::Relaxed);
-            }
+        if ex.ticks.load(Ordering::Relaxed) > 100
+            && rate < f64::from_bits(ex.min_rate.load(Ordering::Relaxed))
+        {
+            ex.min_rate.store(rate.to_bits(), Ordering::Relaxed);
         }
+        // The misses in the robot's 100-command window; a rise is a command it has just
+        // missed (a miss leaving the window at the same tick hides one: a lower bound).
+        let misses = ((1.0 - rate.clamp(0.0, 1.0)) * 100.0).round() as u64;
+        if let Some(prev) = prev_misses
+            && misses > prev
+        {
+            ex.violations.fetch_add(misses - prev, Ordering::Relaxed);
+        }
+        prev_misses = Some(misses);
         let dt_s = last_time_ms.zip(prev_ms).map_or(0.001, |(now, prev)| (now - prev) as f64 * 1e-3);
         prev_ms = last_time_ms;
         let applied = last_sent.unwrap_or(state.tau_J_d);
