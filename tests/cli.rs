@@ -457,3 +457,28 @@ fn validate_runs_no_library_initialiser_without_load_plugins() {
     assert!(stderr.contains(":9:3: unknown policy plugin `boom_policy`"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_the_trial_in_progress_and_runs_no_more() {
+    let child = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "trees/tasks/point-mass-expert.yaml", "--trials", "1000"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("tacdiff runs");
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let pid = libc::pid_t::try_from(child.id()).expect("a pid");
+    // SAFETY: kill(2) on the child this test started.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let out = child.wait_with_output().expect("tacdiff ends");
+    let stdout = text(&out.stdout);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stdout}\n{stderr}");
+    let done = stdout.lines().filter(|l| l.trim_start().starts_with("seed ")).count();
+    assert!(done > 0 && done < 1000, "{done} trials reported");
+    assert!(stderr.contains(&format!("stopped on request after {done} of 1000 trials")), "{stderr}");
+    // The trial the signal met ended through the defined stop.
+    assert!(stdout.contains("fault: stopped on request"), "{stdout}");
+}
