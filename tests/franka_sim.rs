@@ -258,6 +258,11 @@ fn cuboid_expert_against_franka_sim() {
     );
     let _ = std::fs::remove_dir_all(&dir);
     assert!(link.ticks > 0, "no control tick reached the robot");
+    // Measured with the tick optimised in test builds (Cargo.toml's dev profile): 3 / 3 in a
+    // debug build and 10 / 10 in release on this 2-core machine under a load of 7-10. One
+    // trial may be lost to the host (a missed command window that the server ends the motion
+    // on); more is a regression of the driver or the executor.
+    assert!(successes + 1 >= trials, "{successes} / {trials} succeeded against franka-sim");
 }
 
 fn driver(port: u16, extra: &[(&str, ParamValue)]) -> FrankaDriver {
