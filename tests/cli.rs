@@ -164,6 +164,48 @@ fn the_reference_in_doc_is_what_the_code_generates() {
 }
 
 #[test]
+fn a_policy_or_filter_the_tree_never_runs_is_warned_about() {
+    let dir = std::env::temp_dir().join(format!("tacdiff-unused-policy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let trees = Path::new(env!("CARGO_MANIFEST_DIR")).join("trees");
+    let task = dir.join("task.yaml");
+    std::fs::write(
+        &task,
+        format!(
+            "driver: {{plugin: point_mass}}\nhole: {{position_m: [0.5, 0.0, 0.1]}}\ntree: {}\n\
+             policy: {{backend: constant, rate_hz: 1000}}\nfilter: {{plugin: hold}}\nsuccess: {{depth_m: 0.02}}\n",
+            trees.join("expert-insertion.yaml").display()
+        ),
+    )
+    .expect("write task");
+    let t = task.display().to_string();
+    let out = tacdiff(&["validate", &t]);
+    let err = text(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert_eq!(text(&out.stdout), format!("{t}: ok (2 warnings)\n"));
+    assert!(err.contains(&format!("{t}:4:1: warning: `policy` is never used")), "{err}");
+    assert!(err.contains(&format!("{t}:5:1: warning: `filter` is never used")), "{err}");
+    assert!(err.contains("such as policy_insert"), "{err}");
+    // `run` says so too, and still runs.
+    let out = tacdiff(&["run", &t, "--trials", "1"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("`policy` is never used"), "{}", text(&out.stderr));
+    // A tree that runs the policy: no warning.
+    let used = dir.join("used.yaml");
+    std::fs::write(
+        &used,
+        std::fs::read_to_string(&task)
+            .expect("read")
+            .replace("expert-insertion.yaml", "diffusion-insertion.yaml"),
+    )
+    .expect("write task");
+    let u = used.display().to_string();
+    let out = tacdiff(&["validate", &u]);
+    assert_eq!(text(&out.stdout), format!("{u}: ok\n"), "{}", text(&out.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn validate_reports_a_missing_file() {
     let out = tacdiff(&["validate", "no/such/task.yaml"]);
     assert_eq!(out.status.code(), Some(2));
@@ -380,11 +422,14 @@ fn validate_does_not_open_plugin_libraries_unless_asked() {
     let out = tacdiff(&["validate", task]);
     let stderr = text(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
-    assert_eq!(text(&out.stdout), format!("{task}: ok (1 plugin not checked)\n"));
+    assert_eq!(text(&out.stdout), format!("{task}: ok (2 warnings)\n"));
+    // Its tree never runs the policy, so the filter is also reported as unused.
     assert_eq!(
         stderr,
         format!(
-            "{task}:12:3: warning: filter plugin `low_pass`: not checked (external plugin; pass --load-plugins)\n"
+            "{task}:12:3: warning: filter plugin `low_pass`: not checked (external plugin; pass --load-plugins)\n\
+             {task}:11:1: warning: `filter` is never used: no action of the tree tests/bad-input/ok-tree.yaml runs \
+             the policy (such as policy_insert), so neither the policy nor its filter acts\n"
         )
     );
     // Asked to, it opens the library and reports the system's reason.

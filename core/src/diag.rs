@@ -111,6 +111,11 @@ impl SourceMap {
         }
     }
 
+    /// Whether the file holds the key `path` itself (not only an ancestor).
+    pub fn has(&self, path: &str) -> bool {
+        self.spans.contains_key(path)
+    }
+
     /// A diagnostic at `path`.
     pub fn error(&self, path: &str, message: impl Into<String>) -> Diagnostic {
         let (line, col) = self.position(path);

@@ -66,4 +66,10 @@ pub trait PrimitiveFactory: Send + Sync {
     fn params(&self) -> &[ParamSpec];
     /// Builds one instance.
     fn create(&self, params: &Params) -> Result<Box<dyn Primitive>, PluginError>;
+    /// Whether its command can ask for the task's policy ([`crate::command::FeedForward::Policy`]):
+    /// a task whose tree has no such action never runs its policy or its filter, which the task
+    /// loader warns about.
+    fn runs_policy(&self) -> bool {
+        false
+    }
 }

@@ -10,6 +10,7 @@ pub struct SkillFactory {
     description: &'static str,
     params: &'static [ParamSpec],
     make: fn(&Params) -> Result<Box<dyn Primitive>, PluginError>,
+    runs_policy: bool,
 }
 
 impl SkillFactory {
@@ -20,7 +21,12 @@ impl SkillFactory {
         params: &'static [ParamSpec],
         make: fn(&Params) -> Result<Box<dyn Primitive>, PluginError>,
     ) -> Self {
-        Self { name, description, params, make }
+        Self { name, description, params, make, runs_policy: false }
+    }
+
+    /// The same factory, for a primitive whose command asks for the task's policy.
+    pub const fn running_the_policy(self) -> Self {
+        Self { runs_policy: true, ..self }
     }
 }
 
@@ -36,5 +42,8 @@ impl PrimitiveFactory for SkillFactory {
     }
     fn create(&self, params: &Params) -> Result<Box<dyn Primitive>, PluginError> {
         (self.make)(params)
+    }
+    fn runs_policy(&self) -> bool {
+        self.runs_policy
     }
 }

@@ -58,6 +58,7 @@ pub(crate) fn factory() -> SkillFactory {
             Ok(Box::new(PolicyInsert { depth: p.scalar("depth_m"), stiffness, zeta, floors }))
         },
     )
+    .running_the_policy()
 }
 
 impl Primitive for PolicyInsert {

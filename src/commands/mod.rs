@@ -67,6 +67,9 @@ pub fn load_task_with(
                     e.source
                 );
             }
+            for w in &t.warnings {
+                tracing::warn!("{w}");
+            }
             Ok((t, registry))
         }
         Err(d) => Err(report(&d)),

@@ -165,7 +165,7 @@ pub fn run(files: &[PathBuf], load_plugins: bool) -> ExitCode {
                     eprintln!("{}:{}:{}: warning: {}", w.file.display(), w.line, w.col, w.message);
                 }
                 let n = warnings.len();
-                println!("{}: ok ({n} plugin{} not checked)", f.display(), if n == 1 { "" } else { "s" });
+                println!("{}: ok ({n} warning{})", f.display(), if n == 1 { "" } else { "s" });
             }
             Err(d) => all.extend(d),
         }

@@ -9,7 +9,7 @@ use crate::params::{ExprContext, Params, params_from_yaml};
 use crate::plugin::{PluginKind, Registry, create_checked};
 use crate::script::{Condition, ScriptEngine, ScriptLimits, ScriptOrigin, Signals};
 use crate::spatial::Pose;
-use crate::tree::load::relative;
+use crate::tree::load::{NodeKind, relative};
 use crate::tree::{TreeDef, TreeRuntime, load_tree};
 use nalgebra::{Translation3, UnitQuaternion};
 use serde_yaml::Value;
@@ -310,6 +310,26 @@ pub fn load_task_with_options(
                 // Instantiate once so that primitive-level checks run now, not mid-trial.
                 if let Err(d) = TreeRuntime::build(def.clone(), registry, &engine) {
                     diags.extend(d);
+                }
+                let runs_policy = def.nodes.iter().any(|n| match &n.kind {
+                    NodeKind::Action { primitive, .. } => {
+                        registry.primitive(primitive).is_some_and(|f| f.runs_policy())
+                    }
+                    _ => false,
+                });
+                if !runs_policy {
+                    // A policy or filter the tree never reaches does nothing: say so, as the
+                    // user may have meant another tree.
+                    for key in ["policy", "filter"].into_iter().filter(|k| map.has(k)) {
+                        warnings.push(map.error(
+                            key,
+                            format!(
+                                "`{key}` is never used: no action of the tree {} runs the policy \
+                                 (such as policy_insert), so neither the policy nor its filter acts",
+                                tree_file.display()
+                            ),
+                        ));
+                    }
                 }
                 Some(def)
             }
