@@ -362,6 +362,25 @@ pub enum Command {
         #[command(subcommand)]
         action: SimCommand,
     },
+    /// Copy this binary and the native runtimes it uses into a folder that runs from anywhere.
+    ///
+    /// The build finds MuJoCo and libtorch in the checkout's `.runtime/` (an rpath), so the binary
+    /// alone cannot be moved or installed. A bundle holds the binary, the non-system libraries it
+    /// has loaded (MuJoCo, libtorch and what it links) and ONNX Runtime, and a launcher
+    /// `DIR/bin/tacdiff` that runs it with those libraries; a missing one is named with the wheel
+    /// it comes from. Files are hard-linked where DIR is on the same file system. About 1.2 GB.
+    ///
+    /// Example:
+    ///   cargo run --release -- bundle --out ~/opt/tacdiff && ~/opt/tacdiff/bin/tacdiff run
+    /// See doc/install.md.
+    Bundle {
+        /// The folder to write (must be empty or absent).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Replace an existing bundle in DIR.
+        #[arg(long)]
+        force: bool,
+    },
     /// Reference of every primitive's parameters (units, defaults, ranges) and of the task and tree
     /// schema, generated from the code.
     Primitives {
@@ -528,8 +547,8 @@ pub enum SimCommand {
 /// `tacdiff dataset` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum DatasetCommand {
-    /// Draw one episode's 24 signals (external and internal wrench, twist, action) against time,
-    /// primitive phases shaded, into a PNG.
+    /// Draw one episode's insertion depth [mm] and 24 signals (external and internal wrench,
+    /// twist, action) against time, primitive phases shaded, into a PNG.
     Plot {
         /// The dataset folder.
         dir: PathBuf,

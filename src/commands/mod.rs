@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+mod bundle;
 mod collect;
 mod dataset;
 mod dataset_view;
@@ -166,6 +167,7 @@ pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
                 denoise::plot_denoise(&m, obs.as_deref(), samples, seed, &out)
             }
         },
+        Command::Bundle { out, force } => bundle::run(&out, force),
         Command::Plugins { json, load } => plugins::run(json, &load),
         Command::Tree { file, dot } => Ok(tree::run(&file, dot)),
         Command::Primitives { json, markdown } => reference::run(json, markdown),

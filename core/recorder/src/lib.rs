@@ -11,6 +11,7 @@
 mod collect;
 mod error;
 mod plot;
+mod plot_depth;
 mod read;
 pub mod schema;
 mod stats;

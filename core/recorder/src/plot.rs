@@ -1,4 +1,4 @@
-//! [`plot_episode`]: one episode's 24 signals against time, the phases (the `phase` column:
+//! [`plot_episode`]: one episode's depth and 24 signals against time, the phases (the `phase` column:
 //! primitives and their sub-phases) shaded.
 
 use crate::error::{RecorderError, Result};
@@ -23,10 +23,10 @@ pub fn register_font() -> Result<(), String> {
 }
 
 const WIDTH: u32 = 1800;
-const HEIGHT: u32 = 1600;
+const HEIGHT: u32 = 1950;
 const HEADER: u32 = 110;
 const AXIS: [RGBColor; 3] = [RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(31, 119, 180)];
-const PHASE: [RGBColor; 8] = [
+pub(crate) const PHASE: [RGBColor; 8] = [
     RGBColor(255, 187, 120),
     RGBColor(174, 199, 232),
     RGBColor(152, 223, 138),
@@ -126,7 +126,7 @@ fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64, bool) {
 
 /// Cuts a polyline to the band `lo <= y <= hi`: the parts outside are dropped, a segment that
 /// leaves the band ends its piece at the edge. Non-finite points break the line.
-fn clip_to_band(pts: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+pub(crate) fn clip_to_band(pts: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
     let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut run: Vec<(f64, f64)> = Vec::new();
     let finish = |run: &mut Vec<(f64, f64)>, out: &mut Vec<Vec<(f64, f64)>>| {
@@ -181,7 +181,7 @@ fn clip_to_band(pts: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
 /// degrees. plotters draws a thick polyline as one polygon whose inner corner at a vertex lies
 /// d / sin(angle / 2) from it: at the near-reversals of a single-tick spike that corner lands far
 /// outside the panel (the lines through the headers). Pieces have no joins at their ends.
-fn split_sharp_turns(
+pub(crate) fn split_sharp_turns(
     runs: Vec<Vec<(f64, f64)>>,
     pixel: impl Fn(&(f64, f64)) -> (i32, i32),
 ) -> Vec<Vec<(f64, f64)>> {
@@ -218,7 +218,7 @@ fn split_sharp_turns(
 }
 
 /// A tick label: up to four significant digits, no `-0`.
-fn tick(v: &f64) -> String {
+pub(crate) fn tick(v: &f64) -> String {
     let v = *v;
     if v.abs() < 1e-12 {
         return "0".into();
@@ -229,12 +229,12 @@ fn tick(v: &f64) -> String {
     if s == "-0" { "0".into() } else { s }
 }
 
-fn tick_t(v: &f64) -> String {
+pub(crate) fn tick_t(v: &f64) -> String {
     let s = format!("{v:.3}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-type PlotErr = Box<dyn std::error::Error>;
+pub(crate) type PlotErr = Box<dyn std::error::Error>;
 
 fn draw_panel(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
@@ -363,7 +363,7 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
     // On the title's line, right-aligned (the phase legend below may be as wide as the figure).
     let key_x = (WIDTH as i32 - kw as i32 - 20).max(20 + title_w as i32 + 30);
     header.draw_text(key, &style.color(&BLACK.mix(0.7)), (key_x, 18))?;
-    let panels = body.split_evenly((4, 1));
+    let panels = body.split_evenly((5, 1));
     let defs = [
         Panel {
             title: "External wrench (observation)",
@@ -394,15 +394,16 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
             right_cols: [21, 22, 23],
         },
     ];
-    for (i, (area, p)) in panels.iter().zip(&defs).enumerate() {
+    crate::plot_depth::draw_depth_panel(&panels[0], f, &phases, false)?;
+    for (i, (area, p)) in panels[1..].iter().zip(&defs).enumerate() {
         draw_panel(area, f, &phases, p, i == defs.len() - 1)?;
     }
     root.present()?;
     Ok(())
 }
 
-/// Draws episode `episode` of the dataset at `dataset_dir` into a PNG: external wrench, internal
-/// wrench, twist and action against time, the phases shaded with a legend.
+/// Draws episode `episode` of the dataset at `dataset_dir` into a PNG: insertion depth, external
+/// wrench, internal wrench, twist and action against time, the phases shaded with a legend.
 pub fn plot_episode(dataset_dir: &Path, episode: u64, png_path: &Path) -> Result<()> {
     let frames = read_episode(dataset_dir, episode)?;
     plot_frames(&frames, png_path)
