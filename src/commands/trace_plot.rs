@@ -4,36 +4,21 @@
 
 use super::trace_csv::{TraceData, read};
 use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use tacdiff_recorder::chart::{AXIS, Chart, PlotErr, mesh, robust_range, shade, shade_colour};
 
 /// Picture size [px].
 pub const WIDTH: u32 = 1600;
 /// Picture size [px].
 pub const HEIGHT: u32 = 1400;
 const HEADER: u32 = 112;
-const AXIS: [RGBColor; 3] = [RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(31, 119, 180)];
-const SHADE: [RGBColor; 10] = [
-    RGBColor(255, 187, 120),
-    RGBColor(174, 199, 232),
-    RGBColor(152, 223, 138),
-    RGBColor(197, 176, 213),
-    RGBColor(247, 182, 210),
-    RGBColor(219, 219, 141),
-    RGBColor(158, 218, 229),
-    RGBColor(255, 152, 150),
-    RGBColor(196, 156, 148),
-    RGBColor(199, 199, 199),
-];
 /// Lines are one pixel wide: plotters draws a wider polyline as a polygon whose corners at the
 /// near-reversals of a contact spike land far outside the panel.
 const LINE_WIDTH: u32 = 1;
 /// Most points drawn per line (a 15 s trial has 15,000 rows).
 const MAX_POINTS: usize = 4000;
-
-type PlotErr = Box<dyn std::error::Error>;
 
 /// `tacdiff trace plot TRACE.csv [-o FILE.png]`.
 pub fn run(csv: &Path, out: Option<&Path>) -> Result<ExitCode, String> {
@@ -89,28 +74,9 @@ fn runs(d: &TraceData) -> Vec<(String, usize, usize)> {
     out
 }
 
-/// Fraction of the samples left out of a panel's y range at each end.
-const TAIL: f64 = 0.001;
-
-/// A panel's y range over some columns (times `scale`): their 0.1 to 99.9 percentiles, padded,
-/// so that a few impact spikes of hundreds of newtons do not flatten the rest; an end reaches
-/// the extreme value when that lies within half the percentile span. Also says whether samples
-/// fall outside (they are drawn at the edge).
+/// A panel's y range over some columns times `scale` (see [`robust_range`]).
 fn range(cols: &[&[f64]], scale: f64) -> (f64, f64, bool) {
-    let mut v: Vec<f64> =
-        cols.iter().flat_map(|c| c.iter()).map(|x| x * scale).filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return (-1.0, 1.0, false);
-    }
-    v.sort_unstable_by(f64::total_cmp);
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    let (min, max) = (v[0], v[v.len() - 1]);
-    let (q0, q1) = (at(TAIL), at(1.0 - TAIL));
-    let half = 0.5 * (q1 - q0);
-    let lo = if q0 - min <= half { min } else { q0 };
-    let hi = if max - q1 <= half { max } else { q1 };
-    let pad = if hi - lo > 1e-9 { 0.06 * (hi - lo) } else { 1.0 };
-    (lo - pad, hi + pad, lo > min || hi < max)
+    robust_range(cols.iter().flat_map(|c| c.iter()).map(|x| x * scale))
 }
 
 /// Points of a line, at most [`MAX_POINTS`], held inside `lo..hi`.
@@ -147,8 +113,6 @@ fn lines<'a>(d: &'a TraceData, cols: [&str; 3], label: &str, dashed: bool) -> Ve
         .map(|(c, color)| Line { name: format!("{label}{c}"), values: d.column(c), color, dashed })
         .collect()
 }
-
-type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 fn both<'a>(mut a: Vec<Line<'a>>, b: Vec<Line<'a>>) -> Vec<Line<'a>> {
     a.extend(b);
@@ -209,21 +173,8 @@ fn panel(
         .right_y_label_area_size(85)
         .build_cartesian_2d(t0..t1, l0..l1)?
         .set_secondary_coord(t0..t1, r0..r1);
-    for &(slot, a, b) in shades {
-        let c = SHADE[slot % SHADE.len()].mix(0.45).filled();
-        chart.draw_series(std::iter::once(Rectangle::new([(a.max(t0), l0), (b.min(t1), l1)], c)))?;
-    }
-    chart
-        .configure_mesh()
-        .x_desc(if last { "time [s]" } else { "" })
-        .y_desc(p.left_unit)
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 18))
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.12))
-        .x_labels(12)
-        .y_labels(6)
-        .draw()?;
+    shade(&mut chart, shades, (t0, t1), (l0, l1))?;
+    mesh(&mut chart, p.left_unit, last)?;
     for l in &p.left {
         draw_line(&mut chart, time, l, p.scale, (l0, l1))?;
     }
@@ -285,7 +236,7 @@ fn draw(d: &TraceData, title: &str, png: &Path) -> Result<(), PlotErr> {
         if x + w > WIDTH as i32 {
             (x, y) = (170, y + 28);
         }
-        let c = SHADE[slot % SHADE.len()];
+        let c = shade_colour(slot);
         header.draw(&Rectangle::new([(x, y - 2), (x + 30, y + 18)], c.mix(0.45).filled()))?;
         header.draw(&Rectangle::new([(x, y - 2), (x + 30, y + 18)], BLACK.mix(0.3)))?;
         header.draw_text(n, &style, (x + 38, y))?;

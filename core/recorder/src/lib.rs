@@ -8,6 +8,7 @@
 //! The layout and the columns are described in this crate's `README.md`.
 #![warn(missing_docs)]
 
+pub mod chart;
 mod collect;
 mod error;
 mod plot;

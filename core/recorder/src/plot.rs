@@ -1,6 +1,9 @@
 //! [`plot_episode`]: one episode's depth and 24 signals against time, the phases (the `phase` column:
 //! primitives and their sub-phases) shaded.
 
+use crate::chart::{
+    AXIS, PlotErr, clip_to_band, mesh, robust_range, shade, shade_colour, split_sharp_turns, tick,
+};
 use crate::error::{RecorderError, Result};
 use crate::read::{EpisodeFrames, read_episode};
 use plotters::coord::Shift;
@@ -25,17 +28,6 @@ pub fn register_font() -> Result<(), String> {
 const WIDTH: u32 = 1800;
 const HEIGHT: u32 = 1950;
 const HEADER: u32 = 110;
-const AXIS: [RGBColor; 3] = [RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(31, 119, 180)];
-pub(crate) const PHASE: [RGBColor; 8] = [
-    RGBColor(255, 187, 120),
-    RGBColor(174, 199, 232),
-    RGBColor(152, 223, 138),
-    RGBColor(255, 152, 150),
-    RGBColor(197, 176, 213),
-    RGBColor(196, 156, 148),
-    RGBColor(247, 182, 210),
-    RGBColor(219, 219, 141),
-];
 
 /// A contiguous run of one phase.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,155 +78,10 @@ fn value(f: &EpisodeFrames, i: usize, c: usize) -> f64 {
     if c < 18 { f64::from(f.state[i][c]) } else { f64::from(f.action[i][c - 18]) }
 }
 
-/// Fractions of the samples left out of a panel's y range at each end.
-const TAIL: f64 = 0.001;
-
-/// A panel's y range: the signals' 0.1 to 99.9 percentiles, padded, so that a few impact spikes
-/// of hundreds of newtons do not flatten the rest of the episode; an end extends to the extreme
-/// value when that lies within half the percentile span (nothing worth hiding). Also says whether
-/// samples fall outside the range (they are clipped).
+/// A panel's y range over frame columns `cols` (see [`crate::chart::robust_range`]).
 fn range(f: &EpisodeFrames, cols: &[usize; 3]) -> (f64, f64, bool) {
-    let mut v: Vec<f64> = Vec::with_capacity(3 * f.time_s.len());
-    for i in 0..f.time_s.len() {
-        for &c in cols {
-            let x = value(f, i, c);
-            if x.is_finite() {
-                v.push(x);
-            }
-        }
-    }
-    if v.is_empty() {
-        return (-1.0, 1.0, false);
-    }
-    v.sort_unstable_by(f64::total_cmp);
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    let (min, max) = (v[0], v[v.len() - 1]);
-    let (q0, q1) = (at(TAIL), at(1.0 - TAIL));
-    let half = 0.5 * (q1 - q0);
-    let lo = if q0 - min <= half { min } else { q0 };
-    let hi = if max - q1 <= half { max } else { q1 };
-    let span = hi - lo;
-    let pad = if span > 1e-12 * lo.abs().max(1.0) {
-        0.08 * span
-    } else if lo != 0.0 {
-        0.5 * lo.abs()
-    } else {
-        1.0
-    };
-    (lo - pad, hi + pad, lo > min || hi < max)
+    robust_range((0..f.time_s.len()).flat_map(|i| cols.iter().map(move |&c| value(f, i, c))))
 }
-
-/// Cuts a polyline to the band `lo <= y <= hi`: the parts outside are dropped, a segment that
-/// leaves the band ends its piece at the edge. Non-finite points break the line.
-pub(crate) fn clip_to_band(pts: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
-    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
-    let mut run: Vec<(f64, f64)> = Vec::new();
-    let finish = |run: &mut Vec<(f64, f64)>, out: &mut Vec<Vec<(f64, f64)>>| {
-        if run.len() >= 2 {
-            out.push(std::mem::take(run));
-        } else {
-            run.clear();
-        }
-    };
-    for w in pts.windows(2) {
-        let (p, q) = (w[0], w[1]);
-        if !(p.0.is_finite() && p.1.is_finite() && q.0.is_finite() && q.1.is_finite()) {
-            finish(&mut run, &mut out);
-            continue;
-        }
-        // Parameters s in [0, 1] of p + s (q - p) inside the band.
-        let (mut s0, mut s1) = (0.0f64, 1.0f64);
-        let dy = q.1 - p.1;
-        for (edge, inside_below) in [(lo, false), (hi, true)] {
-            if dy == 0.0 {
-                let out_of_band = if inside_below { p.1 > edge } else { p.1 < edge };
-                if out_of_band {
-                    s0 = 1.0;
-                    s1 = 0.0;
-                }
-                continue;
-            }
-            let s = (edge - p.1) / dy;
-            // Entering the band at s when moving towards its inside.
-            let entering = if inside_below { dy < 0.0 } else { dy > 0.0 };
-            if entering { s0 = s0.max(s) } else { s1 = s1.min(s) }
-        }
-        if s0 > s1 {
-            finish(&mut run, &mut out);
-            continue;
-        }
-        let at = |s: f64| (p.0 + s * (q.0 - p.0), p.1 + s * dy);
-        if s0 > 0.0 || run.is_empty() {
-            finish(&mut run, &mut out);
-            run.push(at(s0));
-        }
-        run.push(at(s1));
-        if s1 < 1.0 {
-            finish(&mut run, &mut out);
-        }
-    }
-    finish(&mut run, &mut out);
-    out
-}
-
-/// Breaks polylines (given with their pixel positions) where they turn back by more than 135
-/// degrees. plotters draws a thick polyline as one polygon whose inner corner at a vertex lies
-/// d / sin(angle / 2) from it: at the near-reversals of a single-tick spike that corner lands far
-/// outside the panel (the lines through the headers). Pieces have no joins at their ends.
-pub(crate) fn split_sharp_turns(
-    runs: Vec<Vec<(f64, f64)>>,
-    pixel: impl Fn(&(f64, f64)) -> (i32, i32),
-) -> Vec<Vec<(f64, f64)>> {
-    let mut out = Vec::with_capacity(runs.len());
-    for run in runs {
-        // Consecutive points on one pixel are one vertex to plotters: keep the first.
-        let mut pts: Vec<((f64, f64), (i32, i32))> = Vec::with_capacity(run.len());
-        for p in run {
-            let px = pixel(&p);
-            if pts.last().is_none_or(|l| l.1 != px) {
-                pts.push((p, px));
-            }
-        }
-        let mut piece: Vec<(f64, f64)> = Vec::new();
-        for i in 0..pts.len() {
-            piece.push(pts[i].0);
-            if i > 0 && i + 1 < pts.len() {
-                let (a, b, c) = (pts[i - 1].1, pts[i].1, pts[i + 1].1);
-                let d1 = (f64::from(b.0 - a.0), f64::from(b.1 - a.1));
-                let d2 = (f64::from(c.0 - b.0), f64::from(c.1 - b.1));
-                let dot = d1.0 * d2.0 + d1.1 * d2.1;
-                let norm = (d1.0.hypot(d1.1)) * (d2.0.hypot(d2.1));
-                if dot < -std::f64::consts::FRAC_1_SQRT_2 * norm {
-                    out.push(std::mem::take(&mut piece));
-                    piece.push(pts[i].0);
-                }
-            }
-        }
-        if piece.len() >= 2 {
-            out.push(piece);
-        }
-    }
-    out
-}
-
-/// A tick label: up to four significant digits, no `-0`.
-pub(crate) fn tick(v: &f64) -> String {
-    let v = *v;
-    if v.abs() < 1e-12 {
-        return "0".into();
-    }
-    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 8) as usize;
-    let s = format!("{v:.digits$}");
-    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-    if s == "-0" { "0".into() } else { s }
-}
-
-pub(crate) fn tick_t(v: &f64) -> String {
-    let s = format!("{v:.3}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
-}
-
-pub(crate) type PlotErr = Box<dyn std::error::Error>;
 
 fn draw_panel(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
@@ -262,26 +109,9 @@ fn draw_panel(
         .right_y_label_area_size(95)
         .build_cartesian_2d(t0..t1, l0..l1)?
         .set_secondary_coord(t0..t1, r0..r1);
-    for ph in phases {
-        let c = PHASE[ph.slot % PHASE.len()];
-        chart.draw_series(std::iter::once(Rectangle::new(
-            [(ph.start_s.max(t0), l0), (ph.end_s.min(t1), l1)],
-            c.mix(0.45).filled(),
-        )))?;
-    }
-    chart
-        .configure_mesh()
-        .x_desc(if last { "time [s]" } else { "" })
-        .y_desc(p.left.0)
-        .label_style(("sans-serif", 17))
-        .axis_desc_style(("sans-serif", 19))
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.12))
-        .x_labels(12)
-        .y_labels(6)
-        .x_label_formatter(&tick_t)
-        .y_label_formatter(&tick)
-        .draw()?;
+    let bands: Vec<(usize, f64, f64)> = phases.iter().map(|p| (p.slot, p.start_s, p.end_s)).collect();
+    shade(&mut chart, &bands, (t0, t1), (l0, l1))?;
+    mesh(&mut chart, p.left.0, last)?;
     chart
         .configure_secondary_axes()
         .y_desc(p.right.0)
@@ -351,7 +181,7 @@ fn draw(f: &EpisodeFrames, png: &Path) -> std::result::Result<(), PlotErr> {
     header.draw_text("phases:", &style, (x, y))?;
     x += 85;
     for (slot, label) in labels.iter().enumerate() {
-        let c = PHASE[slot % PHASE.len()];
+        let c = shade_colour(slot);
         header.draw(&Rectangle::new([(x, y - 2), (x + 34, y + 20)], c.mix(0.45).filled()))?;
         header.draw(&Rectangle::new([(x, y - 2), (x + 34, y + 20)], BLACK.mix(0.3)))?;
         header.draw_text(label, &style, (x + 42, y))?;

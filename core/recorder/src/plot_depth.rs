@@ -2,7 +2,8 @@
 //! success check judges, so a reader sees at a glance where an episode stalled (on the lip, part
 //! way in) without reading positions off the pose.
 
-use crate::plot::{PHASE, Phase, PlotErr, clip_to_band, split_sharp_turns, tick, tick_t};
+use crate::chart::{PlotErr, clip_to_band, mesh, shade, split_sharp_turns};
+use crate::plot::Phase;
 use crate::read::EpisodeFrames;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -66,26 +67,9 @@ pub(crate) fn draw_depth_panel(
         .x_label_area_size(if last { 50 } else { 28 })
         .y_label_area_size(95)
         .build_cartesian_2d(t0..t1, lo..hi)?;
-    for ph in phases {
-        let c = PHASE[ph.slot % PHASE.len()];
-        chart.draw_series(std::iter::once(Rectangle::new(
-            [(ph.start_s.max(t0), lo), (ph.end_s.min(t1), hi)],
-            c.mix(0.45).filled(),
-        )))?;
-    }
-    chart
-        .configure_mesh()
-        .x_desc(if last { "time [s]" } else { "" })
-        .y_desc("depth [mm]")
-        .label_style(("sans-serif", 17))
-        .axis_desc_style(("sans-serif", 19))
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.12))
-        .x_labels(12)
-        .y_labels(6)
-        .x_label_formatter(&tick_t)
-        .y_label_formatter(&tick)
-        .draw()?;
+    let bands: Vec<(usize, f64, f64)> = phases.iter().map(|p| (p.slot, p.start_s, p.end_s)).collect();
+    shade(&mut chart, &bands, (t0, t1), (lo, hi))?;
+    mesh(&mut chart, "depth [mm]", last)?;
     let Some(pts) = series else {
         return Ok(());
     };
