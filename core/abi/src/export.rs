@@ -13,11 +13,11 @@ thread_local! {
 
 /// One plugin object plus its last error.
 pub struct Instance<T> {
-    inner: T,
-    last_error: String,
+    pub(crate) inner: T,
+    pub(crate) last_error: String,
 }
 
-fn panic_message(payload: &(dyn Any + Send)) -> String {
+pub(crate) fn panic_message(payload: &(dyn Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         format!("plugin panicked: {s}")
     } else if let Some(s) = payload.downcast_ref::<String>() {
@@ -27,7 +27,7 @@ fn panic_message(payload: &(dyn Any + Send)) -> String {
     }
 }
 
-fn set_library_error(msg: String) {
+pub(crate) fn set_library_error(msg: String) {
     LIBRARY_ERROR.with(|e| *e.borrow_mut() = msg);
 }
 
@@ -65,7 +65,10 @@ where
 ///
 /// # Safety
 /// `instance` must come from this library's `create` for the same `T`.
-unsafe fn with_instance<T>(instance: *mut c_void, f: impl FnOnce(&mut T) -> Result<(), String>) -> i32 {
+pub(crate) unsafe fn with_instance<T>(
+    instance: *mut c_void,
+    f: impl FnOnce(&mut T) -> Result<(), String>,
+) -> i32 {
     // SAFETY: by contract the pointer is a live `Instance<T>`.
     let inst = unsafe { &mut *instance.cast::<Instance<T>>() };
     match catch_unwind(AssertUnwindSafe(|| f(&mut inst.inner))) {
@@ -81,7 +84,7 @@ unsafe fn with_instance<T>(instance: *mut c_void, f: impl FnOnce(&mut T) -> Resu
     }
 }
 
-unsafe extern "C" fn destroy<T>(instance: *mut c_void) {
+pub(crate) unsafe extern "C" fn destroy<T>(instance: *mut c_void) {
     if !instance.is_null() {
         // SAFETY: created by `Box::into_raw` in `create`; destroyed once by the host.
         let boxed = unsafe { Box::from_raw(instance.cast::<Instance<T>>()) };
@@ -89,7 +92,7 @@ unsafe extern "C" fn destroy<T>(instance: *mut c_void) {
     }
 }
 
-unsafe extern "C" fn last_error<T>(instance: *mut c_void, buf: *mut u8, cap: usize) -> usize {
+pub(crate) unsafe extern "C" fn last_error<T>(instance: *mut c_void, buf: *mut u8, cap: usize) -> usize {
     let copy = |msg: &str| {
         let n = msg.len().min(cap);
         if n > 0 {

@@ -14,8 +14,15 @@
 use std::ffi::c_char;
 use std::ffi::c_void;
 
+pub mod decl;
+pub mod driver;
 #[doc(hidden)]
 pub mod export;
+pub mod primitive;
+
+pub use decl::ParamDecl;
+pub use driver::{DriverContext, DriverInfo, DriverState, DriverVTable, ExportDriver, TrialSetup};
+pub use primitive::{ExportPrimitive, PrimitiveCommand, PrimitiveInput, PrimitiveStatus, PrimitiveVTable};
 
 /// Version of this ABI. Bumped on any change to the descriptor or a vtable layout.
 pub const API_VERSION: u32 = 1;
@@ -39,9 +46,9 @@ pub mod kind {
     pub const FILTER: u32 = 1;
     /// A policy backend ([`crate::PolicyVTable`]).
     pub const POLICY: u32 = 2;
-    /// A robot driver (reserved; not yet loadable from external libraries).
+    /// A robot driver ([`crate::DriverVTable`]).
     pub const DRIVER: u32 = 3;
-    /// A tree primitive (reserved; not yet loadable from external libraries).
+    /// A tree primitive ([`crate::PrimitiveVTable`]).
     pub const PRIMITIVE: u32 = 4;
 }
 
@@ -56,7 +63,8 @@ pub struct PluginDescriptor {
     pub name: *const c_char,
     /// One-line description (NUL-terminated, static).
     pub description: *const c_char,
-    /// Points at the vtable for `kind`: [`FilterVTable`] or [`PolicyVTable`].
+    /// Points at the vtable for `kind`: [`FilterVTable`], [`PolicyVTable`], [`DriverVTable`] or
+    /// [`PrimitiveVTable`].
     pub vtable: *const c_void,
 }
 

@@ -15,6 +15,7 @@ use tacdiff_abi::{
 };
 
 /// A loaded plugin library. Instances keep it alive through an `Arc`.
+#[derive(Clone)]
 pub struct ExternalLibrary {
     inner: Arc<Loaded>,
 }
@@ -131,6 +132,11 @@ impl ExternalLibrary {
         self.inner.api_version
     }
 
+    /// The descriptor's vtable, of the type its kind names.
+    pub(super) fn vtable_ptr(&self) -> *const c_void {
+        self.inner.vtable
+    }
+
     fn filter_vtable(&self) -> &FilterVTable {
         // SAFETY: checked kind FILTER at load, so the vtable is a FilterVTable.
         unsafe { &*self.inner.vtable.cast::<FilterVTable>() }
@@ -142,7 +148,7 @@ impl ExternalLibrary {
     }
 }
 
-fn read_error(
+pub(super) fn read_error(
     f: unsafe extern "C" fn(*mut c_void, *mut u8, usize) -> usize,
     instance: *mut c_void,
 ) -> String {
@@ -152,7 +158,7 @@ fn read_error(
     String::from_utf8_lossy(&buf[..n.min(buf.len())]).into_owned()
 }
 
-fn status_error(status: i32, msg: String) -> PluginError {
+pub(super) fn status_error(status: i32, msg: String) -> PluginError {
     if status == STATUS_PANIC { PluginError::Panicked(msg) } else { PluginError::Failed(msg) }
 }
 

@@ -2,9 +2,14 @@
 //! `cdylib`s through the C ABI of [`tacdiff_abi`].
 
 mod external;
+mod external_driver;
+mod external_params;
+mod external_primitive;
 mod registry;
 
 pub use external::{ExternalLibrary, load_library};
+pub use external_driver::ExternalDriverFactory;
+pub use external_primitive::ExternalPrimitiveFactory;
 pub use registry::{PluginEntry, PluginKind, PluginSource, Registry, discoverable};
 
 use thiserror::Error;

@@ -3,7 +3,7 @@
 use crate::driver::DriverFactory;
 use crate::filter::FilterFactory;
 use crate::params::ParamSpec;
-use crate::plugin::{PluginError, load_library};
+use crate::plugin::{ExternalDriverFactory, ExternalPrimitiveFactory, PluginError, load_library};
 use crate::policy::PolicyFactory;
 use crate::primitive::PrimitiveFactory;
 use serde::Serialize;
@@ -188,11 +188,9 @@ impl Registry {
         match lib.kind() {
             PluginKind::Filter => self.add_filter(Arc::new(lib), source),
             PluginKind::Policy => self.add_policy(Arc::new(lib), source),
-            k => {
-                return Err(PluginError::Load {
-                    path: path.display().to_string(),
-                    reason: format!("external {} plugins are not supported by this version", k.as_str()),
-                });
+            PluginKind::Driver => self.add_driver(Arc::new(ExternalDriverFactory::new(lib, path)?), source),
+            PluginKind::Primitive => {
+                self.add_primitive(Arc::new(ExternalPrimitiveFactory::new(lib, path)?), source)
             }
         }
         Ok(entry)
