@@ -244,7 +244,9 @@ pub fn load_task_with_options(
         |kind: PluginKind, name: &str, params: &serde_yaml::Mapping, key: &str| -> Option<Params> {
             let Some(specs) = registry.params(kind, name) else {
                 let field = if kind == PluginKind::Policy { "backend" } else { "plugin" };
-                if unchecked_libraries && matches!(kind, PluginKind::Filter | PluginKind::Policy) {
+                if unchecked_libraries
+                    && matches!(kind, PluginKind::Filter | PluginKind::Policy | PluginKind::Driver)
+                {
                     warnings.push(map.error(
                         &format!("{key}.{field}"),
                         format!("{} plugin `{name}`: {NOT_CHECKED}", kind.as_str()),
