@@ -402,3 +402,31 @@ fn the_cli_lists_both_kinds() {
     assert_eq!(kind("table_body"), Some(serde_json::json!("driver")));
     assert_eq!(kind("press"), Some(serde_json::json!("primitive")));
 }
+
+/// The executor's tick with the external `press` as the tree's only leaf: the boundary crossing
+/// inside the 1 kHz path allocates nothing.
+#[test]
+fn the_executor_ticks_the_external_primitive_without_allocating() {
+    let task_path =
+        doc_task("exec", |_| "root:\n  action: {primitive: press, params: {timeout_s: 100}}\n".into());
+    let mut reg = builtins();
+    let task = load_task(&task_path, &[], &mut reg).unwrap_or_else(|e| panic!("task loads: {e}"));
+    let mut exec = task.build_executor(&reg, false).unwrap_or_else(|e| panic!("executor builds: {e}"));
+    let mut state = RobotState::default();
+    let mut model = RobotModel::default();
+    for i in 0..6 {
+        model.jacobian[(i, i)] = 1.0;
+        model.body_jacobian[(i, i)] = 1.0;
+    }
+    state.pose = task.hole;
+    exec.set_state(&state, &model);
+    for k in 0..100 {
+        exec.compute_tick(k as f64 * 1e-3).expect("tick");
+    }
+    let before = allocations();
+    for k in 100..2100 {
+        exec.compute_tick(k as f64 * 1e-3).expect("tick");
+    }
+    assert_eq!(allocations() - before, 0, "allocations in 2000 executor ticks");
+    assert!(exec.tree().active_leaf().is_some(), "press is still running");
+}
