@@ -430,3 +430,22 @@ fn the_executor_ticks_the_external_primitive_without_allocating() {
     assert_eq!(allocations() - before, 0, "allocations in 2000 executor ticks");
     assert!(exec.tree().active_leaf().is_some(), "press is still running");
 }
+
+#[test]
+fn the_guide_quotes_the_examples_exactly() {
+    let guide = std::fs::read_to_string(root().join("doc/plugin-kinds.md")).expect("guide");
+    for file in [
+        "plugins/example-primitive/src/lib.rs",
+        "plugins/example-primitive/Cargo.toml",
+        "doc/examples/plugin-kinds/press-task.yaml",
+        "doc/examples/plugin-kinds/press-tree.yaml",
+    ] {
+        let begin = format!("<!-- BEGIN {file} -->\n");
+        let start = guide.find(&begin).unwrap_or_else(|| panic!("guide does not quote {file}")) + begin.len();
+        let block = &guide[start..];
+        let block = &block[block.find('\n').map_or(0, |i| i + 1)..];
+        let end = block.find("```\n<!-- END -->").expect("end marker");
+        let actual = std::fs::read_to_string(root().join(file)).expect("source");
+        assert_eq!(&block[..end], actual, "doc/plugin-kinds.md is out of date for {file}");
+    }
+}

@@ -102,7 +102,7 @@ impl DriverFactory for ExternalDriverFactory {
                 info.period_s
             )));
         }
-        if !limits_ok || !(info.torque_rate_limit.is_finite() && info.torque_rate_limit > 0.0) {
+        if !(limits_ok && info.torque_rate_limit.is_finite() && info.torque_rate_limit > 0.0) {
             return Err(PluginError::Failed(format!(
                 "its info gives torque limits {:?} Nm and a rate limit of {} Nm/s; expected finite, \
                  non-negative limits and a positive rate",

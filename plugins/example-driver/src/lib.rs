@@ -252,9 +252,9 @@ impl ExportDriver for TableBody {
         let r_t = matrix(conjugate(self.rotation));
         s.body_jacobian = [0.0; 6 * JOINTS];
         for block in [0, 3] {
-            for r in 0..3 {
-                for c in 0..3 {
-                    s.body_jacobian[(block + r) * JOINTS + block + c] = r_t[r][c];
+            for (r, row) in r_t.iter().enumerate() {
+                for (c, x) in row.iter().enumerate() {
+                    s.body_jacobian[(block + r) * JOINTS + block + c] = *x;
                 }
             }
         }

@@ -103,9 +103,9 @@ impl ExportPrimitive for Press {
             return Ok(PrimitiveStatus::Failure);
         }
         let travel_m = self.speed_m_s * elapsed_s;
-        for i in 0..3 {
-            cmd.position_m[i] = self.start_position_m[i] + axis[i] * travel_m;
-            cmd.twist[i] = axis[i] * self.speed_m_s;
+        for (i, a) in axis.iter().enumerate() {
+            cmd.position_m[i] = self.start_position_m[i] + a * travel_m;
+            cmd.twist[i] = a * self.speed_m_s;
             cmd.twist[3 + i] = 0.0;
         }
         Ok(PrimitiveStatus::Running)
