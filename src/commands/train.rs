@@ -13,8 +13,9 @@ use tacdiff_recorder::{read_episode, read_summary};
 
 use crate::cli::{ActionColumn, TrainArgs};
 
-/// Ticks between the current and the previous observation (the released buffer's -1 and -7).
-const LAG: usize = 6;
+/// Ticks between the current and the previous observation: the executor's own, so that a model
+/// learns the pairing it will be given.
+const LAG: usize = tacdiff_core::observation::PREVIOUS_OFFSET;
 
 /// Reads the episodes into training samples.
 fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, usize), String> {

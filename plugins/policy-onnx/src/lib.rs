@@ -130,6 +130,20 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
 pub fn environment(library: Option<&Path>) -> Result<(PathBuf, Environment), OnnxError> {
     let mut g = ENV.lock().map_err(|_| OnnxError::Library("environment lock poisoned".into()))?;
     if let Some((p, e)) = g.as_ref() {
+        // ort binds one library per process: a second, different one would be silently ignored.
+        if let Some(asked) = library {
+            let same = |a: &Path, b: &Path| {
+                a == b || a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(x, y)| x == y)
+            };
+            if !same(asked, p) {
+                return Err(OnnxError::Library(format!(
+                    "ONNX Runtime is already loaded from {} in this process, so {} cannot be used as well; \
+                     give every onnx policy of a run the same `library` (or none)",
+                    p.display(),
+                    asked.display()
+                )));
+            }
+        }
         return Ok((p.clone(), e.clone()));
     }
     let path = find_library(library)?;

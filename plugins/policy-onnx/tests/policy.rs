@@ -108,3 +108,22 @@ fn factory_builds_seeded_reproducible_policies() {
     assert!(f.create(&Params::defaults(f.params())).is_err());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// ort binds one library per process; asking for another one afterwards is an error that names
+/// both, not a silent use of the first.
+#[test]
+fn a_second_library_in_one_process_is_refused_by_name() {
+    if !library() {
+        return;
+    }
+    let (loaded, _) = tacdiff_policy_onnx::environment(None).expect("the default library loads");
+    let same = tacdiff_policy_onnx::environment(Some(&loaded)).expect("the same library again");
+    assert_eq!(same.0, loaded);
+    let other = PathBuf::from("/opt/elsewhere/libonnxruntime.so.1.31.1");
+    let err = match tacdiff_policy_onnx::environment(Some(&other)) {
+        Ok(_) => panic!("a second library was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("already loaded") && err.contains("/opt/elsewhere"), "{err}");
+    assert!(err.contains(&loaded.display().to_string()), "{err}");
+}
