@@ -14,7 +14,7 @@ use std::sync::mpsc;
 use std::time::Instant;
 use tacdiff_core::command::{Command, FeedForward};
 use tacdiff_core::executor::DisturbanceSpec;
-use tacdiff_core::executor::{EndReason, Executor, Trace, TrialOutcome};
+use tacdiff_core::executor::{Executor, Trace, TrialOutcome};
 use tacdiff_core::observation::Observation;
 use tacdiff_core::params::{ExprContext, Params};
 use tacdiff_core::plugin::Registry;
@@ -179,11 +179,6 @@ pub struct CollectSummary {
     pub robot_s: f64,
 }
 
-/// Words for why a trial ended (the reason's own `Display`).
-pub fn reason_text(r: &EndReason) -> String {
-    r.to_string()
-}
-
 fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     for b in bytes {
         h ^= u64::from(*b);
@@ -345,7 +340,7 @@ where
             while first_error.is_none() && !stopped {
                 let k = writer.next_episode();
                 let Some((outcome, trace)) = pending.remove(&k) else { break };
-                let reason = reason_text(&outcome.reason);
+                let reason = outcome.reason.to_string();
                 let input = EpisodeInput {
                     trace: &trace,
                     seed: outcome.seed,

@@ -20,7 +20,7 @@ mod writer;
 
 pub use collect::{
     CollectOptions, CollectSummary, EQUIVALENT_PRIMITIVE, EquivalentReference, Progress, collect,
-    equivalent_reference, identity_for, reason_text,
+    equivalent_reference, identity_for,
 };
 pub use error::{RecorderError, Result};
 pub use plot::{Phase, phases, plot_episode, plot_frames, register_font};
