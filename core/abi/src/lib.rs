@@ -16,6 +16,7 @@ use std::ffi::c_void;
 
 #[doc(hidden)]
 pub mod export;
+pub mod params;
 
 /// Version of this ABI. Bumped on any change to the descriptor or a vtable layout.
 pub const API_VERSION: u32 = 1;
