@@ -73,6 +73,7 @@ fn bad_parameters_are_the_plugins_own_error() {
 fn a_library_built_for_another_api_version_is_refused() {
     let lib = build_example(true);
     let err = load_library(&lib).err().expect("refused");
+    assert!(err.to_string().contains(&lib.display().to_string()), "{err}");
     match err {
         PluginError::VersionMismatch { found, expected, .. } => assert_eq!((found, expected), (2, 1)),
         other => panic!("expected a version mismatch, got {other:?}"),
@@ -93,15 +94,47 @@ fn a_library_without_the_entry_symbol_is_refused() {
     };
     let err = load_library(libm).err().expect("refused");
     assert!(err.to_string().contains("tacdiff_plugin_entry"), "{err}");
+    assert!(err.to_string().contains(&libm.display().to_string()), "{err}");
+    // The system's own reason (glibc: "undefined symbol: ...") comes along.
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    assert!(err.to_string().contains("undefined symbol"), "{err}");
 }
 
 #[test]
 fn a_file_that_is_not_a_library_is_refused() {
     let p = std::env::temp_dir().join(format!("tacdiff-not-a-plugin-{}.so", std::process::id()));
-    std::fs::write(&p, b"this is not an ELF file").expect("write");
+    // Longer than an ELF header, so the loader reads it as one and says what is wrong with it.
+    std::fs::write(&p, "this is not an ELF file, only text where a shared library should be\n".repeat(4))
+        .expect("write");
     let err = load_library(&p).err().expect("refused");
     assert!(matches!(err, PluginError::Load { .. }), "{err:?}");
+    assert!(err.to_string().contains(&p.display().to_string()), "{err}");
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    assert!(err.to_string().contains("invalid ELF header"), "{err}");
     let _ = std::fs::remove_file(p);
+}
+
+#[test]
+fn a_missing_file_is_refused_with_its_name() {
+    let p = std::env::temp_dir().join(format!("tacdiff-no-such-plugin-{}.so", std::process::id()));
+    let err = load_library(&p).err().expect("refused");
+    assert_eq!(err.to_string(), format!("cannot load plugin {}: no such file", p.display()));
+}
+
+#[test]
+fn a_bare_file_name_is_the_file_in_the_current_folder() {
+    // dlopen alone would search the system's library path for `libx.so` and report it missing.
+    let dir = example().parent().expect("folder");
+    let name = example().file_name().expect("name");
+    let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+        .args(["plugins", "--json", "--load"])
+        .arg(name)
+        .current_dir(dir)
+        .env_remove("TACDIFF_PLUGIN_PATH")
+        .output()
+        .expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("\"low_pass\""));
 }
 
 #[test]

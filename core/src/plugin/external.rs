@@ -57,11 +57,17 @@ pub fn load_library(path: &Path) -> Result<ExternalLibrary, PluginError> {
     if !path.exists() {
         return Err(load_err("no such file".into()));
     }
+    // dlopen searches the system's library path for a bare name (`libx.so`), not the current
+    // folder; the user named a file, so that file is what gets opened.
+    let file = if path.components().count() == 1 { Path::new(".").join(path) } else { path.to_path_buf() };
     // SAFETY: loading a library runs its initialisers; that is the trust a user gives a plugin.
-    let lib = unsafe { libloading::Library::new(path) }.map_err(|e| load_err(with_sources(&e)))?;
+    let lib = unsafe { libloading::Library::new(&file) }.map_err(|e| load_err(with_sources(&e)))?;
     // SAFETY: the symbol's type is fixed by the ABI.
-    let entry: libloading::Symbol<'_, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }.map_err(|_| {
-        load_err("it exports no `tacdiff_plugin_entry` symbol: is it a tacdiff plugin?".into())
+    let entry: libloading::Symbol<'_, EntryFn> = unsafe { lib.get(ENTRY_SYMBOL) }.map_err(|e| {
+        load_err(format!(
+            "it exports no `tacdiff_plugin_entry` symbol ({}): is it a tacdiff plugin?",
+            with_sources(&e)
+        ))
     })?;
     // SAFETY: calling the entry point; it returns a pointer to a static descriptor.
     let desc_ptr = unsafe { entry() };
