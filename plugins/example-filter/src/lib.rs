@@ -1,11 +1,12 @@
 //! An external filter plugin for tacdiff: a first-order low-pass on the feed-forward wrench,
 //! y += (dt / (T + dt)) (x - y), ticked at 1 kHz.
 //!
-//! Build it with `cargo build --release -p tacdiff-example-filter`, then load it with
+//! Build it with `cargo build --release`, then load it with
 //! `tacdiff plugins --load target/release/libtacdiff_example_filter.so` or by listing the file in
 //! a task's `plugins:`. See doc/plugins.md.
 
 use tacdiff_abi::ExportFilter;
+use tacdiff_abi::params::{ParamError, Params};
 
 /// The filter's state.
 pub struct LowPass {
@@ -15,11 +16,12 @@ pub struct LowPass {
 
 impl ExportFilter for LowPass {
     fn create(params_json: &str) -> Result<Self, String> {
-        let params: serde_json::Value =
-            serde_json::from_str(params_json).map_err(|e| format!("parameters: {e}"))?;
-        let tau = params.get("time_constant_s").and_then(|v| v.as_f64()).unwrap_or(0.005);
-        if !(tau.is_finite() && tau >= 0.0) {
-            return Err(format!("time_constant_s must be a non-negative number of seconds, got {tau}"));
+        let params = Params::parse(params_json)?;
+        params.only(&["time_constant_s"])?;
+        let tau = params.number("time_constant_s", 0.005)?;
+        if tau < 0.0 {
+            let why = format!("must be a non-negative number of seconds, got {tau}");
+            return Err(ParamError::for_key("time_constant_s", why).into());
         }
         let dt = 0.001;
         Ok(Self { gain: dt / (tau + dt), value: [0.0; 6] })
