@@ -7,14 +7,13 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
 
 mod common;
 use common::{root, scratch, tacdiff, text};
 
-/// The two libraries built outside, and the folder they were built in.
+/// The two libraries built outside, and the copied trial task that loads them.
 struct Built {
-    dir: PathBuf,
+    task: PathBuf,
     filter: PathBuf,
     policy: PathBuf,
 }
@@ -47,54 +46,64 @@ fn local_registry(work: &Path, registry: &Path) -> (String, String) {
     (text(&out.stdout), cksum)
 }
 
-/// Copies `plugins/<name>` (its manifest and sources, as an integrator would) to `dest`.
+/// Copies the files of `plugins/<name>` (its manifest, sources and trial task, as an integrator
+/// would) to `dest`, leaving out build output.
 fn copy_crate(name: &str, dest: &Path) {
+    fn copy_dir(from: &Path, to: &Path) {
+        std::fs::create_dir_all(to).expect("folder");
+        for e in std::fs::read_dir(from).expect("read folder").filter_map(Result::ok) {
+            let path = e.path();
+            if path.is_dir() {
+                copy_dir(&path, &to.join(e.file_name()));
+            } else {
+                std::fs::copy(&path, to.join(e.file_name())).expect("copy");
+            }
+        }
+    }
     let from = root().join("plugins").join(name);
-    std::fs::create_dir_all(dest.join("src")).expect("crate folder");
+    std::fs::create_dir_all(dest).expect("crate folder");
     std::fs::copy(from.join("Cargo.toml"), dest.join("Cargo.toml")).expect("copy Cargo.toml");
-    for e in std::fs::read_dir(from.join("src")).expect("src").filter_map(Result::ok) {
-        std::fs::copy(e.path(), dest.join("src").join(e.file_name())).expect("copy source");
+    for sub in ["src", "trial"] {
+        if from.join(sub).is_dir() {
+            copy_dir(&from.join(sub), &dest.join(sub));
+        }
     }
 }
 
-fn built() -> &'static Built {
-    static BUILT: OnceLock<Built> = OnceLock::new();
-    BUILT.get_or_init(|| {
-        let work = scratch("plugins-outside", "build");
-        assert!(!work.starts_with(root()), "{} lies inside the checkout", work.display());
-        let (config, cksum) = local_registry(&work, &work.join("registry"));
-        let project = work.join("my-plugins");
-        std::fs::create_dir_all(project.join(".cargo")).expect("project folder");
-        std::fs::write(project.join(".cargo/config.toml"), config).expect("cargo config");
-        let target = project.join("target");
-        let mut libs = Vec::new();
-        for (name, lib) in
-            [("example-filter", "tacdiff_example_filter"), ("example-policy", "tacdiff_example_policy")]
-        {
-            let dir = project.join(name);
-            copy_crate(name, &dir);
-            let mut c = cargo(&dir);
-            c.args(["build", "-q", "--offline", "--target-dir"]).arg(&target);
-            run_ok(c, &format!("building the copied {name} outside the repository"));
-            // The lock file proves where tacdiff-abi came from: the registry (with the packaged
-            // crate's checksum), not a path.
-            let lock = std::fs::read_to_string(dir.join("Cargo.lock")).expect("Cargo.lock");
-            let abi =
-                lock.split("[[package]]").find(|p| p.contains("name = \"tacdiff-abi\"")).expect("abi locked");
-            assert!(abi.contains("source = \"registry+"), "{name}: {abi}");
-            assert!(abi.contains(&format!("checksum = \"{cksum}\"")), "{name}: {abi}");
-            let file = format!("{}{lib}.{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_EXTENSION);
-            libs.push(target.join("debug").join(file));
-        }
-        let policy = libs.pop().expect("policy");
-        let filter = libs.pop().expect("filter");
-        Built { dir: work, filter, policy }
-    })
+/// Files the packaged abi in a registry under `work`, copies both examples to `work/my-plugins`
+/// and builds each there, offline.
+fn build_outside(work: &Path) -> Built {
+    assert!(!work.starts_with(root()), "{} lies inside the checkout", work.display());
+    let (config, cksum) = local_registry(work, &work.join("registry"));
+    let project = work.join("my-plugins");
+    std::fs::create_dir_all(project.join(".cargo")).expect("project folder");
+    std::fs::write(project.join(".cargo/config.toml"), config).expect("cargo config");
+    let mut libs = Vec::new();
+    for (name, lib) in
+        [("example-filter", "tacdiff_example_filter"), ("example-policy", "tacdiff_example_policy")]
+    {
+        let dir = project.join(name);
+        copy_crate(name, &dir);
+        let mut c = cargo(&dir);
+        c.args(["build", "-q", "--offline"]);
+        run_ok(c, &format!("building the copied {name} outside the repository"));
+        // The lock file proves where tacdiff-abi came from: the registry (with the packaged
+        // crate's checksum), not a path.
+        let lock = std::fs::read_to_string(dir.join("Cargo.lock")).expect("Cargo.lock");
+        let abi =
+            lock.split("[[package]]").find(|p| p.contains("name = \"tacdiff-abi\"")).expect("abi locked");
+        assert!(abi.contains("source = \"registry+"), "{name}: {abi}");
+        assert!(abi.contains(&format!("checksum = \"{cksum}\"")), "{name}: {abi}");
+        let file = format!("{}{lib}.{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_EXTENSION);
+        libs.push(dir.join("target/debug").join(file));
+    }
+    let policy = libs.pop().expect("policy");
+    let filter = libs.pop().expect("filter");
+    Built { task: project.join("example-policy/trial/task.yaml"), filter, policy }
 }
 
-#[test]
-fn the_copied_examples_build_against_the_packaged_abi_and_load() {
-    let b = built();
+/// `tacdiff plugins --load` lists both libraries with their kinds and files.
+fn both_load(b: &Built) {
     let (f, p) = (b.filter.display().to_string(), b.policy.display().to_string());
     let out = tacdiff(&["plugins", "--json", "--load", &f, "--load", &p]);
     assert!(out.status.success(), "{}", text(&out.stderr));
@@ -107,44 +116,19 @@ fn the_copied_examples_build_against_the_packaged_abi_and_load() {
     }
 }
 
-/// One trial on the point-mass driver: approach to 5 mm above the hole, then `policy_insert`
-/// with the copied `force_tracking` policy through the copied `low_pass` filter. The z axis of
-/// `policy_insert` has no stiffness, so only the policy's push moves the peg into the hole
-/// (3 cm deep; success at 2.5 cm).
-fn trial(target_force_n: f64) -> serde_json::Value {
-    let b = built();
-    let dir = b.dir.join(format!("trial-{target_force_n}"));
-    std::fs::create_dir_all(&dir).expect("trial folder");
-    std::fs::write(
-        dir.join("tree.yaml"),
-        "root:\n  sequence:\n    - action:\n        primitive: approach\n        params: {height_m: 0.005, speed_m_s: 0.1, \
-         acceleration_m_s2: 0.5, stiffness: [1500, 1500, 1500, 100, 100, 100], damping_ratio: 2.5}\n    \
-         - action: {primitive: policy_insert, params: {depth_m: 0.025, min_damping: 20}}\n",
-    )
-    .expect("tree");
-    let task = dir.join("task.yaml");
-    std::fs::write(
-        &task,
-        format!(
-            "driver:\n  plugin: point_mass\n  params: {{hole_width_m: 0.004, hole_depth_m: 0.03, \
-             perturbation_m: 0.001, start_height_m: 0.05}}\nhole:\n  position_m: [0.5, 0.0, 0.1]\n\
-             plugins: [{}, {}]\ntree: tree.yaml\npolicy:\n  backend: force_tracking\n  params: \
-             {{target_force_n: {target_force_n}, max_force_n: 10, rate_hz: 100}}\n  rate_hz: 100\n\
-             filter:\n  plugin: low_pass\n  params: {{time_constant_s: 0.01}}\nsuccess:\n  depth_m: 0.025\n\
-             time_limit_s: 1.5\ntrials: 1\n",
-            b.policy.display(),
-            b.filter.display()
-        ),
-    )
-    .expect("task");
-    let out = tacdiff(&["run", &task.display().to_string(), "--seed", "3", "--json"]);
+/// The copied `trial/task.yaml` of the policy example (doc/plugins.md, section 5): one trial on the
+/// point-mass driver with the copied policy and filter, its target force set to `target_force_n`.
+fn trial(b: &Built, target_force_n: f64) -> serde_json::Value {
+    let task = b.task.display().to_string();
+    let set = format!("policy.params.target_force_n={target_force_n}");
+    let out = tacdiff(&["run", &task, "--seed", "3", "--set", &set, "--json"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     serde_json::from_slice(&out.stdout).expect("json")
 }
 
-#[test]
-fn the_copied_policy_pushes_the_peg_in_through_the_copied_filter() {
-    let v = trial(6.0);
+/// With the task's 6 N target, the policy pushes the peg in.
+fn the_policy_pushes_the_peg_in(b: &Built) {
+    let v = trial(b, 6.0);
     let r = &v["results"][0];
     assert_eq!(r["success"], true, "{r}");
     assert!(r["policy_inferences"].as_u64().is_some_and(|n| n > 0), "{r}");
@@ -154,11 +138,33 @@ fn the_copied_policy_pushes_the_peg_in_through_the_copied_filter() {
     assert!(push > 6.0 && push <= 10.0 + 1e-9, "peak feed-forward z {push} N");
 }
 
-#[test]
-fn with_a_zero_target_force_the_same_trial_never_inserts() {
-    let v = trial(0.0);
+/// With a zero target the same trial never inserts: the insertion is the policy's doing.
+fn with_a_zero_target_the_peg_stays_out(b: &Built) {
+    let v = trial(b, 0.0);
     let r = &v["results"][0];
     assert_eq!(r["success"], false, "{r}");
     assert_eq!(r["reason"]["kind"], "time_limit", "{r}");
     assert!(r["depth_m"].as_f64().is_some_and(|d| d < 0.0), "the peg stayed above the hole: {r}");
+}
+
+/// A target above the plugin's bound: the plugin's own message, with the task file's line.
+fn a_bad_parameter_is_refused_with_the_plugins_message(b: &Built) {
+    let task = b.task.display().to_string();
+    let out = tacdiff(&["run", &task, "--set", "policy.params.target_force_n=30"]);
+    let stderr = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("task.yaml:21:1: policy `force_tracking`"), "{stderr}");
+    assert!(stderr.contains("parameter `target_force_n`: must lie in [0, 10], got 30"), "{stderr}");
+}
+
+/// One test, so that the build is made once and its folder removed at the end (about 20 MB).
+#[test]
+fn the_examples_build_outside_the_repository_against_the_packaged_abi_load_and_run() {
+    let work = scratch("plugins-outside", "build");
+    let built = build_outside(&work);
+    both_load(&built);
+    the_policy_pushes_the_peg_in(&built);
+    with_a_zero_target_the_peg_stays_out(&built);
+    a_bad_parameter_is_refused_with_the_plugins_message(&built);
+    let _ = std::fs::remove_dir_all(&work);
 }
