@@ -178,7 +178,15 @@ fn discovery_on_the_plugin_path_reports_bad_libraries_without_stopping() {
 fn the_plugin_guide_quotes_the_example_crate_exactly() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let guide = std::fs::read_to_string(root.join("doc/plugins.md")).expect("guide");
-    for file in ["plugins/example-filter/src/lib.rs", "plugins/example-filter/Cargo.toml"] {
+    for file in [
+        "plugins/example-filter/src/lib.rs",
+        "plugins/example-filter/Cargo.toml",
+        "plugins/example-policy/src/lib.rs",
+        "plugins/example-policy/Cargo.toml",
+        "plugins/example-policy/trial/task.yaml",
+        "plugins/example-policy/trial/tree.yaml",
+        "core/abi/scripts/local-registry.sh",
+    ] {
         let begin = format!("<!-- BEGIN {file} -->\n");
         let start = guide.find(&begin).unwrap_or_else(|| panic!("guide does not quote {file}")) + begin.len();
         let block = &guide[start..];
