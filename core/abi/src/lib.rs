@@ -18,6 +18,7 @@ pub mod decl;
 pub mod driver;
 #[doc(hidden)]
 pub mod export;
+pub mod params;
 pub mod primitive;
 
 pub use decl::ParamDecl;
