@@ -1,9 +1,9 @@
 //! The integrator's route for external plugins, outside this repository (doc/plugins.md):
 //! `tacdiff-abi` is packaged with `cargo package` and filed in a local registry that replaces
-//! crates.io (core/abi/scripts/local-registry.sh), and the two example crates, copied unchanged
+//! crates.io (core/abi/scripts/local-registry.sh), and the four example crates, copied unchanged
 //! into a folder outside the checkout, build offline against it (no path or `[patch]` into the
 //! checkout) and load into `tacdiff`; trials on the point-mass driver run the copied policy and
-//! filter.
+//! filter, and the copied driver and primitive examples run the task of doc/plugin-kinds.md.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -11,11 +11,14 @@ use std::process::Command;
 mod common;
 use common::{root, scratch, tacdiff, text};
 
-/// The two libraries built outside, and the copied trial task that loads them.
+/// The libraries built outside, and the copied trial task that loads the filter and policy.
 struct Built {
     task: PathBuf,
     filter: PathBuf,
     policy: PathBuf,
+    driver: PathBuf,
+    primitive: PathBuf,
+    project: PathBuf,
 }
 
 fn cargo(dir: &Path) -> Command {
@@ -79,9 +82,12 @@ fn build_outside(work: &Path) -> Built {
     std::fs::create_dir_all(project.join(".cargo")).expect("project folder");
     std::fs::write(project.join(".cargo/config.toml"), config).expect("cargo config");
     let mut libs = Vec::new();
-    for (name, lib) in
-        [("example-filter", "tacdiff_example_filter"), ("example-policy", "tacdiff_example_policy")]
-    {
+    for (name, lib) in [
+        ("example-filter", "tacdiff_example_filter"),
+        ("example-policy", "tacdiff_example_policy"),
+        ("example-driver", "tacdiff_example_driver"),
+        ("example-primitive", "tacdiff_example_primitive"),
+    ] {
         let dir = project.join(name);
         copy_crate(name, &dir);
         let mut c = cargo(&dir);
@@ -97,9 +103,11 @@ fn build_outside(work: &Path) -> Built {
         let file = format!("{}{lib}.{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_EXTENSION);
         libs.push(dir.join("target/debug").join(file));
     }
+    let primitive = libs.pop().expect("primitive");
+    let driver = libs.pop().expect("driver");
     let policy = libs.pop().expect("policy");
     let filter = libs.pop().expect("filter");
-    Built { task: project.join("example-policy/trial/task.yaml"), filter, policy }
+    Built { task: project.join("example-policy/trial/task.yaml"), filter, policy, driver, primitive, project }
 }
 
 /// `tacdiff plugins --load` lists both libraries with their kinds and files.
@@ -157,6 +165,40 @@ fn a_bad_parameter_is_refused_with_the_plugins_message(b: &Built) {
     assert!(stderr.contains("parameter `target_force_n`: must lie in [0, 10], got 30"), "{stderr}");
 }
 
+/// The task of doc/plugin-kinds.md (doc/examples/plugin-kinds), copied beside the outside
+/// builds with its `plugins:` naming them: the external driver and the external `press`
+/// primitive insert.
+fn the_driver_and_primitive_built_outside_insert(b: &Built) {
+    let from = root().join("doc/examples/plugin-kinds");
+    let task = std::fs::read_to_string(from.join("press-task.yaml")).expect("press-task.yaml");
+    let mut lines: Vec<String> = Vec::new();
+    let mut in_plugins = false;
+    for l in task.lines() {
+        if l.starts_with("plugins:") {
+            in_plugins = true;
+            lines.push(l.to_string());
+            lines.push(format!("  - {}", b.driver.display()));
+            lines.push(format!("  - {}", b.primitive.display()));
+            continue;
+        }
+        if in_plugins && l.starts_with("  - ") {
+            continue;
+        }
+        in_plugins = false;
+        lines.push(l.to_string());
+    }
+    let dir = b.project.join("press");
+    std::fs::create_dir_all(&dir).expect("press folder");
+    std::fs::write(dir.join("press-task.yaml"), lines.join("\n") + "\n").expect("task copy");
+    std::fs::copy(from.join("press-tree.yaml"), dir.join("press-tree.yaml")).expect("tree copy");
+    let out = tacdiff(&["run", &dir.join("press-task.yaml").display().to_string(), "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let r = &v["results"][0];
+    assert_eq!(r["success"], true, "{r}");
+    assert!(r["depth_m"].as_f64().is_some_and(|d| d >= 0.018), "{r}");
+}
+
 /// One test, so that the build is made once and its folder removed at the end (about 20 MB).
 #[test]
 fn the_examples_build_outside_the_repository_against_the_packaged_abi_load_and_run() {
@@ -166,5 +208,6 @@ fn the_examples_build_outside_the_repository_against_the_packaged_abi_load_and_r
     the_policy_pushes_the_peg_in(&built);
     with_a_zero_target_the_peg_stays_out(&built);
     a_bad_parameter_is_refused_with_the_plugins_message(&built);
+    the_driver_and_primitive_built_outside_insert(&built);
     let _ = std::fs::remove_dir_all(&work);
 }
