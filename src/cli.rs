@@ -593,9 +593,10 @@ pub enum TraceCommand {
 /// `tacdiff bench` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// Full 50 (+8)-step actions per second for DF1..DF4 (random weights) and the released graphs
-    /// (when ../shared/reference/tacdiffusion-onnx exists), every variant side by side in one run:
-    /// median and p10/p90.
+    /// Full 50 (+8)-step actions per second for DF1..DF4 (random weights, the paper's sizes) and,
+    /// where they are present, the authors' released ONNX graphs (TacDiffusion_model_128/256/512.onnx
+    /// in the folder TACDIFF_RELEASED_ONNX names; not shipped), every variant side by side in one
+    /// run: median and p10/p90.
     Inference {
         /// Seconds of timing per (model, variant), in (0, 3600].
         #[arg(long, default_value_t = 2.0, value_parser = parse_bench_seconds)]

@@ -7,8 +7,12 @@ use tacdiff_diffusion_model::Model;
 use tacdiff_policy_native::bench::{self, BenchRow};
 use tacdiff_policy_native::{NativeOptions, NativePolicy, Precision};
 
-/// Where the released graphs are looked for (test fixtures, never copied into the repository).
+/// Where the authors' released graphs are looked for: the folder `TACDIFF_RELEASED_ONNX` names,
+/// else the development checkout's reference folder. They are not shipped (not ours to copy).
 fn released_dir() -> Option<PathBuf> {
+    if let Some(d) = std::env::var_os("TACDIFF_RELEASED_ONNX") {
+        return Some(PathBuf::from(d)).filter(|d| d.is_dir());
+    }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let d = root.join("../shared/reference/tacdiffusion-onnx");
     d.is_dir().then_some(d)
@@ -48,7 +52,10 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
                 }
             }
         }
-        None => eprintln!("note: ../shared/reference/tacdiffusion-onnx not found: released-DF rows skipped"),
+        None => eprintln!(
+            "note: the authors' released graphs (TacDiffusion_model_128/256/512.onnx, not shipped) were not found: \
+             released-DF rows skipped (TACDIFF_RELEASED_ONNX=FOLDER adds them)"
+        ),
     }
     let base = NativeOptions::default();
     let variants: Vec<(String, NativeOptions)> = if all_variants {
