@@ -244,24 +244,49 @@ fn paths_and_commands_in_the_docs_exist() {
             }
         }
     }
-    let mut checked = BTreeSet::new();
+    // One `--help` per command that has subcommands, not one per line: the binary starts slowly
+    // in debug builds. A second word that is no subcommand is an argument (`tacdiff serve MODEL`).
+    let top = subcommands(&[]);
+    let mut nested = std::collections::BTreeMap::new();
     for (at, cmd) in &commands {
-        if !checked.insert(cmd.clone()) {
+        let mut words = cmd.split(' ');
+        let first = words.next().unwrap_or_default();
+        if !top.contains(first) {
+            failures.push(format!("{at}: `tacdiff {first}` is not a command (tacdiff --help lists {top:?})"));
             continue;
         }
-        let mut args: Vec<&str> = cmd.split(' ').collect();
-        // `tacdiff run TASK` names a file next; a second word that is no subcommand is an argument.
-        let mut out = tacdiff(&[args.as_slice(), &["--help"]].concat());
-        if !out.status.success() && args.len() == 2 {
-            args.pop();
-            out = tacdiff(&[args.as_slice(), &["--help"]].concat());
-        }
-        if !out.status.success() {
-            failures.push(format!("{at}: `tacdiff {cmd}` is not a command: {}", text(&out.stderr)));
+        if let Some(second) = words.next() {
+            let subs = nested.entry(first.to_string()).or_insert_with(|| subcommands(&[first]));
+            if !subs.is_empty() && !subs.contains(second) && second != "help" {
+                // Commands such as `experiment` take a file or a subcommand; a lowercase word
+                // that names neither is a stale subcommand.
+                let exists = root().join(second).exists();
+                if !exists {
+                    failures.push(format!("{at}: `tacdiff {first} {second}` is not a command ({subs:?})"));
+                }
+            }
         }
     }
     assert!(commands.len() >= 5, "only {} commands found", commands.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The subcommands `tacdiff ARGS --help` lists under `Commands:` (empty for a leaf command).
+fn subcommands(args: &[&str]) -> BTreeSet<String> {
+    let out = tacdiff(&[args, &["--help"]].concat());
+    assert!(out.status.success(), "tacdiff {} --help: {}", args.join(" "), text(&out.stderr));
+    let help = text(&out.stdout);
+    help.split("Commands:")
+        .nth(1)
+        .map(|c| {
+            c.lines()
+                .skip(1)
+                .take_while(|l| l.starts_with("  "))
+                .filter_map(|l| l.split_whitespace().next())
+                .map(str::to_string)
+                .collect()
+        })
+        .unwrap_or_default()
 }
 
 /// doc/design.md's crate table names every workspace member, and its `skills` row every built-in
