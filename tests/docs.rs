@@ -57,7 +57,14 @@ fn blocks(doc: &str) -> Vec<Block> {
                 i += 1;
             }
             let closed_by_end = lines.get(i + 1).is_some_and(|l| l.trim_end() == "<!-- END -->");
-            out.push(Block { doc: doc.to_string(), line: start + 1, lang: lang.trim().to_string(), body, quotes, closed_by_end });
+            out.push(Block {
+                doc: doc.to_string(),
+                line: start + 1,
+                lang: lang.trim().to_string(),
+                body,
+                quotes,
+                closed_by_end,
+            });
         }
         i += 1;
     }
@@ -121,15 +128,14 @@ fn quoted_trees_and_tasks_validate() {
 /// least this many successes). The floors sit at or below the rates measured over 100 seeds
 /// (doc/status.md, doc/expert.md), so a failure means the example broke, not bad luck; the seeds
 /// are fixed, so the count is deterministic on one machine.
-const FLOORS: &[(&str, u32, u64)] = &[("trees/tasks/cuboid-expert.yaml", 3, 3), ("trees/tasks/bar-expert.yaml", 4, 4)];
+const FLOORS: &[(&str, u32, u64)] =
+    &[("trees/tasks/cuboid-expert.yaml", 3, 3), ("trees/tasks/bar-expert.yaml", 4, 4)];
 
 #[test]
 fn quoted_insertion_tasks_reach_their_success_floor() {
     let quoted = quoted_files();
-    let tasks: Vec<&String> = quoted
-        .iter()
-        .filter(|f| f.starts_with("trees/tasks/") && f.ends_with("-expert.yaml"))
-        .collect();
+    let tasks: Vec<&String> =
+        quoted.iter().filter(|f| f.starts_with("trees/tasks/") && f.ends_with("-expert.yaml")).collect();
     let mut failures = Vec::new();
     for task in &tasks {
         let Some(&(_, trials, floor)) = FLOORS.iter().find(|(t, _, _)| t == task) else {
@@ -148,7 +154,9 @@ fn quoted_insertion_tasks_reach_their_success_floor() {
         let successes = v["successes"].as_u64().unwrap_or(0);
         println!("{task}: {successes} / {trials} from seed 100000 (floor {floor})");
         if successes < floor {
-            failures.push(format!("{task}: {successes} / {trials} succeeded from seed 100000, below the floor {floor}"));
+            failures.push(format!(
+                "{task}: {successes} / {trials} succeeded from seed 100000, below the floor {floor}"
+            ));
         }
     }
     // Every quoted tree runs: some quoted insertion task uses it.
@@ -174,7 +182,9 @@ fn named_paths(doc: &str, content: &str) -> Vec<String> {
     for (n, line) in content.lines().enumerate() {
         let line = &without_link_targets(line);
         let mut prev = "";
-        for raw in line.split(|c: char| c.is_whitespace() || c == '`' || c == '(' || c == ')' || c == '[' || c == ']') {
+        for raw in line
+            .split(|c: char| c.is_whitespace() || c == '`' || c == '(' || c == ')' || c == '[' || c == ']')
+        {
             // `tests/executor.rs::name` names a test in a file: the file is what must exist.
             let raw_path = raw.split("::").next().unwrap_or(raw);
             let tok = raw_path
@@ -186,7 +196,9 @@ fn named_paths(doc: &str, content: &str) -> Vec<String> {
                 continue;
             }
             if tok.contains(|c: char| matches!(c, '*' | '<' | '>' | '{' | '}' | '$' | '=' | '#'))
-                || tok.chars().any(|c| c.is_ascii_uppercase()) && !tok.ends_with(".md") && !tok.contains("NOTICE")
+                || tok.chars().any(|c| c.is_ascii_uppercase())
+                    && !tok.ends_with(".md")
+                    && !tok.contains("NOTICE")
             {
                 continue;
             }
@@ -233,7 +245,9 @@ fn paths_and_commands_in_the_docs_exist() {
                     let sub: Vec<&str> = words[i + 1..]
                         .iter()
                         .skip_while(|a| a.starts_with('-'))
-                        .take_while(|a| a.chars().all(|c| c.is_ascii_lowercase() || c == '-') && !a.starts_with('-'))
+                        .take_while(|a| {
+                            a.chars().all(|c| c.is_ascii_lowercase() || c == '-') && !a.starts_with('-')
+                        })
                         .take(2)
                         .copied()
                         .collect();
@@ -305,7 +319,8 @@ fn design_names_every_crate_and_primitive() {
     let out = tacdiff(&["primitives", "--json"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    let skills_row = design.lines().find(|l| l.starts_with("| `skills`")).expect("design.md has a `skills` row");
+    let skills_row =
+        design.lines().find(|l| l.starts_with("| `skills`")).expect("design.md has a `skills` row");
     let primitives: Vec<&str> = v["plugins"]
         .as_array()
         .expect("plugins")
