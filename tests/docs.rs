@@ -189,13 +189,13 @@ fn named_paths(doc: &str, content: &str) -> Vec<String> {
             let raw_path = raw.split("::").next().unwrap_or(raw);
             let tok = raw_path
                 .trim_start_matches(['"', '\''])
-                .trim_end_matches(|c: char| matches!(c, '"' | '\'' | ',' | ';' | ':' | '.' | '|'));
+                .trim_end_matches(['"', '\'', ',', ';', ':', '.', '|']);
             let output = matches!(prev, "-o" | "--out" | ">");
             prev = raw;
             if output || !ROOTS.iter().any(|r| tok.starts_with(r)) {
                 continue;
             }
-            if tok.contains(|c: char| matches!(c, '*' | '<' | '>' | '{' | '}' | '$' | '=' | '#'))
+            if tok.contains(['*', '<', '>', '{', '}', '$', '=', '#'])
                 || tok.chars().any(|c| c.is_ascii_uppercase())
                     && !tok.ends_with(".md")
                     && !tok.contains("NOTICE")

@@ -37,7 +37,7 @@ const PARAMS: &[ParamSpec] = &[
         &[0.0175, 0.0125],
         0.0,
         0.1,
-        "the leading corner of the bottom face (x, y) in the TCP frame (half the profile size); only its direction counts: the peg tilts down along it",
+        "the direction (x, y in the TCP frame) the peg tilts down along, towards the leading corner of its bottom face; only the direction counts. For a box profile use its half-sizes swapped, [size_y / 2, size_x / 2]: tilting towards the long faces (measured in doc/expert.md)",
     ),
     ParamSpec::scalar(
         "offset_m",
