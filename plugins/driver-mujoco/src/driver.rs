@@ -107,6 +107,30 @@ pub const PARAMS: &[ParamSpec] = &[
         500.0,
         "F/T sensor: first-order low-pass cut-off on the contact wrench (0: off, the raw per-tick mean)",
     ),
+    ParamSpec::scalar(
+        "peg_chamfer_m",
+        "m",
+        0.0,
+        0.0,
+        0.01,
+        "Edge break: 45-degree chamfer leg on the peg's tip edges (0: the object file's peg_chamfer_m, sharp by default)",
+    ),
+    ParamSpec::scalar(
+        "hole_chamfer_m",
+        "m",
+        0.0,
+        0.0,
+        0.01,
+        "Edge break: 45-degree chamfer leg on the hole's entry edge (0: the object file's hole_chamfer_m, sharp by default)",
+    ),
+    ParamSpec::scalar(
+        "joint_coulomb_friction",
+        "1",
+        0.0,
+        0.0,
+        2.0,
+        "Scale on the Panda's Coulomb joint friction identified by Gaz et al. 2019 (0.15-0.36 Nm), as MuJoCo frictionloss (0: none, 1: as identified)",
+    ),
 ];
 
 /// Driver settings (what [`PARAMS`] resolve to).
@@ -132,6 +156,12 @@ pub struct DriverConfig {
     pub ft_drift_torque: f64,
     /// F/T low-pass cut-off [Hz] (0: off).
     pub ft_lowpass_hz: f64,
+    /// Peg tip chamfer [m] overriding the object's when > 0.
+    pub peg_chamfer_m: f64,
+    /// Hole entry chamfer [m] overriding the object's when > 0.
+    pub hole_chamfer_m: f64,
+    /// Scale on the identified Coulomb joint friction (0: none).
+    pub joint_coulomb_friction: f64,
 }
 
 impl Default for DriverConfig {
@@ -156,7 +186,29 @@ impl DriverConfig {
             ft_drift_force: p.scalar("ft_drift_force_n_per_sqrt_s"),
             ft_drift_torque: p.scalar("ft_drift_torque_nm_per_sqrt_s"),
             ft_lowpass_hz: p.scalar("ft_lowpass_hz"),
+            peg_chamfer_m: p.scalar("peg_chamfer_m"),
+            hole_chamfer_m: p.scalar("hole_chamfer_m"),
+            joint_coulomb_friction: p.scalar("joint_coulomb_friction"),
         }
+    }
+
+    /// The scene options these settings ask for.
+    pub fn scene_options(&self) -> scene::SceneOptions {
+        scene::SceneOptions { joint_friction_scale: self.joint_coulomb_friction }
+    }
+
+    /// The object as this driver simulates it: the chamfers set here replace the file's.
+    pub fn apply(&self, object: &ObjectSpec) -> Result<ObjectSpec, String> {
+        let mut o = object.clone();
+        if self.peg_chamfer_m > 0.0 {
+            o.peg_chamfer_m = self.peg_chamfer_m;
+        }
+        if self.hole_chamfer_m > 0.0 {
+            o.hole_chamfer_m = self.hole_chamfer_m;
+        }
+        o.check_chamfers()
+            .map_err(|(field, m)| format!("driver parameter {field}: {m} (object '{}')", o.name))?;
+        Ok(o)
     }
 
     /// No perturbation, no start offset, no sensor noise (for tests and pictures).
@@ -176,6 +228,9 @@ impl DriverConfig {
             ("ft_drift_force_n_per_sqrt_s", self.ft_drift_force),
             ("ft_drift_torque_nm_per_sqrt_s", self.ft_drift_torque),
             ("ft_lowpass_hz", self.ft_lowpass_hz),
+            ("peg_chamfer_m", self.peg_chamfer_m),
+            ("hole_chamfer_m", self.hole_chamfer_m),
+            ("joint_coulomb_friction", self.joint_coulomb_friction),
         ];
         for (n, v) in vals {
             if !(v.is_finite() && v >= 0.0) {
@@ -242,8 +297,9 @@ impl MujocoDriver {
     /// Builds the world for `object` with the hole nominally at `hole` (base frame).
     pub fn new(object: ObjectSpec, hole: Pose, config: DriverConfig) -> Result<Self, DriverError> {
         config.check().map_err(setup)?;
+        let object = config.apply(&object).map_err(setup)?;
         crate::prefilter::install();
-        let xml = scene::scene_xml(&object, &hole, None);
+        let xml = scene::scene_xml_with(&object, &hole, None, &config.scene_options());
         let model = MjModel::from_xml_string(&xml)
             .map_err(|e| setup(format!("MuJoCo rejected the generated scene: {e:?}")))?;
         let model = Box::new(model);

@@ -123,24 +123,27 @@ pub fn export_scene_seeded(
     use tacdiff_core::robot::{RobotModel, RobotState};
     let object = ObjectSpec::from_file(object_file)?;
     let config = DriverConfig::from_params(params);
-    let mut d = MujocoDriver::new(object.clone(), *hole, config)?;
+    let mut d = MujocoDriver::new(object.clone(), *hole, config.clone())?;
+    let object = d.object().clone();
     let setup = d.start_trial(seed)?;
     let true_hole = setup.true_hole.unwrap_or(*hole);
     let (mut state, mut model) = (RobotState::default(), RobotModel::default());
     d.read(&mut state, &mut model)?;
     let mut qa = [0.0; 7];
     qa.copy_from_slice(state.q.as_slice());
-    Ok((scene::scene_xml(&object, &true_hole, Some(&qa)), qa))
+    Ok((scene::scene_xml_with(&object, &true_hole, Some(&qa), &config.scene_options()), qa))
 }
 
 /// [`export_scene`] for an already loaded object.
 pub fn export_scene_for(object: &ObjectSpec, hole: &Pose, params: &Params) -> Result<String, SceneError> {
     let config = DriverConfig::from_params(params);
     let height = config.start_height_m;
+    let object =
+        &config.apply(object).map_err(|e| SceneError::Driver(tacdiff_core::driver::DriverError::Setup(e)))?;
     let mut d = MujocoDriver::new(object.clone(), *hole, DriverConfig::unperturbed())?;
     let target = *hole * nalgebra::Translation3::new(0.0, 0.0, -height);
     let q: JointVector = d.solve_ik(&target, &panda::Q_READY)?;
     let mut qa = [0.0; 7];
     qa.copy_from_slice(q.as_slice());
-    Ok(scene::scene_xml(object, hole, Some(&qa)))
+    Ok(scene::scene_xml_with(object, hole, Some(&qa), &config.scene_options()))
 }

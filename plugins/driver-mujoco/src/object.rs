@@ -101,6 +101,13 @@ pub struct ObjectSpec {
     /// Peg density [kg/m^3] (its mass and inertia follow from the geometry).
     #[serde(default = "default_density")]
     pub density_kg_m3: f64,
+    /// 45-degree chamfer (edge break) on the edges of the peg's tip face: leg length [m]. 0 (the
+    /// default) is a sharp edge. Box, cylinder and prism profiles (doc/simulation.md).
+    #[serde(default)]
+    pub peg_chamfer_m: f64,
+    /// 45-degree chamfer on the hole's entry edge: leg length [m]; 0 (the default) is sharp.
+    #[serde(default)]
+    pub hole_chamfer_m: f64,
 }
 
 /// A bad object file: which file, where, which field, and why.
@@ -286,6 +293,31 @@ impl ObjectSpec {
         }
         positive("wall_m", self.wall_m, 0.2)?;
         positive("density_kg_m3", self.density_kg_m3, 30000.0)?;
+        self.check_chamfers().map_err(|(field, message)| fail(field, message))
+    }
+
+    /// Checks the chamfer sizes: (field, message) of the first bad one.
+    pub fn check_chamfers(&self) -> Result<(), (&'static str, String)> {
+        let width = self.min_width();
+        for (field, c, limit, what) in [
+            ("peg_chamfer_m", self.peg_chamfer_m, 0.25 * width, "a quarter of the peg's smallest width"),
+            (
+                "hole_chamfer_m",
+                self.hole_chamfer_m,
+                (0.5 * self.wall_m).min(0.5 * self.hole_depth_m),
+                "half of wall_m and of hole_depth_m",
+            ),
+        ] {
+            if c > 0.0 && matches!(self.profile, Profile::Key { .. }) {
+                return Err((
+                    field,
+                    "chamfers are modelled for box, cylinder and prism profiles, not for key".into(),
+                ));
+            }
+            if !(c.is_finite() && c >= 0.0 && c <= limit) {
+                return Err((field, format!("must be in [0, {limit}] m ({what}), got {c}")));
+            }
+        }
         Ok(())
     }
 

@@ -75,6 +75,11 @@ pub const Q_READY: [f64; 7] = [
 /// Viscous joint friction [Nm s/rad]: |f_v| of Gaz et al. 2019, as MuJoCo joint damping.
 pub const DAMPING: [f64; 7] = [0.0665, 0.1987, 0.0399, 0.2257, 0.1023, 0.0132, 0.0638];
 
+/// Coulomb joint friction f_c [Nm] of Gaz et al. 2019 (identified on the link-side joint torque
+/// sensors, so it is what remains under FCI torque control); MuJoCo `frictionloss` when the
+/// driver's `joint_coulomb_friction` is on.
+pub const COULOMB: [f64; 7] = [0.245, 0.1523, 0.1827, 0.3591, 0.2669, 0.1658, 0.2109];
+
 /// Reflected rotor inertia [kg m^2] as MuJoCo joint armature: an assumption of the order of a
 /// harmonic-drive joint (rotor inertia times gear ratio squared). It keeps the wrist's effective
 /// inertia realistic so an explicit 1 kHz impedance loop with the usual gains is stable.

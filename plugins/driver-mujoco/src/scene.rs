@@ -39,33 +39,83 @@ pub struct HoleBox {
     pub half: [f64; 3],
     /// Rotation about the hole's z [rad].
     pub yaw: f64,
+    /// Then a rotation about the box's own y axis [rad] (the 45-degree bevels of a chamfer).
+    pub tilt: f64,
+}
+
+impl HoleBox {
+    fn flat(pos: [f64; 3], half: [f64; 3], yaw: f64) -> Self {
+        Self { pos, half, yaw, tilt: 0.0 }
+    }
+
+    /// The box's orientation in the hole frame.
+    pub fn rotation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), self.tilt)
+    }
 }
 
 /// Boxes making up the hole block (walls, then the bottom plate), in the hole frame.
 pub fn hole_boxes(obj: &ObjectSpec) -> Vec<HoleBox> {
     let g = 0.5 * obj.clearance_m;
     let depth = obj.hole_depth_m;
+    let c = obj.hole_chamfer_m;
     let mut out = Vec::new();
     match &obj.profile {
         Profile::Box { size_x_m, size_y_m } => {
-            let r = [-0.5 * size_x_m, -0.5 * size_y_m, 0.5 * size_x_m, 0.5 * size_y_m];
+            // A chamfer of leg c: the full-depth walls start c further out, a strip of width c
+            // continues the hole's wall below depth c, and a 45-degree bevel per side closes the
+            // gap (the bevels of two sides meet in a mitre at the corners).
+            let (hx, hy) = (0.5 * size_x_m + g, 0.5 * size_y_m + g);
+            let r = [-0.5 * size_x_m - c, -0.5 * size_y_m - c, 0.5 * size_x_m + c, 0.5 * size_y_m + c];
             rect_union_walls(&[r], g, obj.wall_m, depth, &mut out);
+            if c > 0.0 {
+                for (yaw, h, len) in
+                    [(0.0, hx, hy + c), (0.5 * PI, hy, hx + c), (PI, hx, hy + c), (1.5 * PI, hy, hx + c)]
+                {
+                    chamfer_side(yaw, h, len, c, depth, &mut out);
+                }
+            }
         }
         Profile::Key { rects } => rect_union_walls(rects, g, obj.wall_m, depth, &mut out),
         Profile::Cylinder { diameter_m, ring_segments } => {
-            polygon_walls(*ring_segments, 0.5 * diameter_m + g, obj.wall_m, depth, 0.0, &mut out);
+            polygon_hole(*ring_segments, 0.5 * diameter_m + g, obj.wall_m, depth, c, &mut out);
         }
         Profile::Prism { sides, side_m } => {
-            polygon_walls(*sides, apothem(*sides, *side_m) + g, obj.wall_m, depth, 0.0, &mut out);
+            polygon_hole(*sides, apothem(*sides, *side_m) + g, obj.wall_m, depth, c, &mut out);
         }
     }
     let w = block_half_width(obj);
-    out.push(HoleBox {
-        pos: [0.0, 0.0, depth + 0.5 * BOTTOM_THICKNESS],
-        half: [w, w, 0.5 * BOTTOM_THICKNESS],
-        yaw: 0.0,
-    });
+    out.push(HoleBox::flat([0.0, 0.0, depth + 0.5 * BOTTOM_THICKNESS], [w, w, 0.5 * BOTTOM_THICKNESS], 0.0));
     out
+}
+
+/// A convex polygon hole of inner apothem `a` with an entry chamfer of leg `c` (0: sharp).
+fn polygon_hole(sides: u32, a: f64, wall: f64, depth: f64, c: f64, out: &mut Vec<HoleBox>) {
+    polygon_walls(sides, a + c, wall, depth, 0.0, out);
+    if c > 0.0 {
+        let len = (a + 2.0 * c) * (PI / sides as f64).tan();
+        for k in 0..sides {
+            chamfer_side(2.0 * PI * k as f64 / sides as f64, a, len, c, depth, out);
+        }
+    }
+}
+
+/// The chamfered edge of one side of a hole whose inner face lies `h` out along the direction
+/// `yaw`: a strip of width `c` below depth `c`, and a bevel box whose inner face is the 45-degree
+/// chamfer plane from (h, depth c) to (h + c, 0); `half_len` along the side. Every box lies in
+/// the chamfered solid, so overlaps with neighbours add no material.
+fn chamfer_side(yaw: f64, h: f64, half_len: f64, c: f64, depth: f64, out: &mut Vec<HoleBox>) {
+    let (cs, sn) = (yaw.cos(), yaw.sin());
+    let at = |d: f64, z: f64| [d * cs, d * sn, z];
+    out.push(HoleBox::flat(at(h + 0.5 * c, 0.5 * (c + depth)), [0.5 * c, half_len, 0.5 * (depth - c)], yaw));
+    let s2 = std::f64::consts::SQRT_2;
+    out.push(HoleBox {
+        pos: at(h + 0.75 * c, 0.75 * c),
+        half: [c / s2, half_len, 0.5 * c / s2],
+        yaw,
+        tilt: 0.25 * PI,
+    });
 }
 
 /// Half-width of the square footprint of the hole block [m].
@@ -82,11 +132,11 @@ fn polygon_walls(sides: u32, a: f64, wall: f64, depth: f64, phase: f64, out: &mu
     for k in 0..sides {
         let th = phase + 2.0 * PI * k as f64 / n;
         let rc = a + 0.5 * wall;
-        out.push(HoleBox {
-            pos: [rc * th.cos(), rc * th.sin(), 0.5 * depth],
-            half: [0.5 * wall, half_len, 0.5 * depth],
-            yaw: th,
-        });
+        out.push(HoleBox::flat(
+            [rc * th.cos(), rc * th.sin(), 0.5 * depth],
+            [0.5 * wall, half_len, 0.5 * depth],
+            th,
+        ));
     }
 }
 
@@ -132,11 +182,69 @@ fn rect_union_walls(rects: &[[f64; 4]], g: f64, wall: f64, depth: f64, out: &mut
 }
 
 fn push_rect(out: &mut Vec<HoleBox>, x0: f64, y0: f64, x1: f64, y1: f64, depth: f64) {
-    out.push(HoleBox {
-        pos: [0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * depth],
-        half: [0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * depth],
-        yaw: 0.0,
-    });
+    out.push(HoleBox::flat(
+        [0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * depth],
+        [0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * depth],
+        0.0,
+    ));
+}
+
+/// Segments of the polygon that stands in for a round peg's chamfered tip (inscribed: it never
+/// reaches beyond the cylinder).
+pub const TIP_SEGMENTS: usize = 64;
+
+/// A chamfered peg tip: the convex frustum between the full profile at z = -c and the profile
+/// shrunk by c at z = 0 (peg frame), as MJCF mesh vertices about its centroid.
+pub struct PegTip {
+    /// Vertices (x y z, space-separated) relative to the centroid.
+    pub vertices: String,
+    /// The centroid's z in the peg frame [m] (the mesh geom's position).
+    pub centroid_z: f64,
+}
+
+/// The chamfered tip of the object's peg, `None` when its edges are sharp.
+pub fn peg_tip(obj: &ObjectSpec) -> Option<PegTip> {
+    let c = obj.peg_chamfer_m;
+    if c <= 0.0 {
+        return None;
+    }
+    // The profile shrunk by `inset` (a polygon; a circle as an inscribed polygon).
+    let ring = |inset: f64| -> Vec<[f64; 2]> {
+        match &obj.profile {
+            Profile::Box { size_x_m, size_y_m } => {
+                let (hx, hy) = (0.5 * size_x_m - inset, 0.5 * size_y_m - inset);
+                vec![[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]
+            }
+            Profile::Cylinder { diameter_m, .. } => {
+                let r = 0.5 * diameter_m - inset;
+                (0..TIP_SEGMENTS)
+                    .map(|k| 2.0 * PI * k as f64 / TIP_SEGMENTS as f64)
+                    .map(|a| [r * a.cos(), r * a.sin()])
+                    .collect()
+            }
+            Profile::Prism { sides, side_m } => prism_vertices(*sides, *side_m, -inset),
+            Profile::Key { .. } => Vec::new(),
+        }
+    };
+    let area = |p: &[[f64; 2]]| {
+        let n = p.len();
+        0.5 * (0..n).map(|i| p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1]).sum::<f64>().abs()
+    };
+    let (top, bottom) = (ring(0.0), ring(c));
+    if top.is_empty() {
+        return None;
+    }
+    // Cross-section area is quadratic in z, so Simpson's rule gives the centroid exactly.
+    let (a0, am, a1) = (area(&top), area(&ring(0.5 * c)), area(&bottom));
+    let volume = c / 6.0 * (a0 + 4.0 * am + a1);
+    let centroid_z = c / 6.0 * (-c * a0 - 2.0 * c * am) / volume;
+    let mut vertices = String::new();
+    for (ring, z) in [(&top, -c), (&bottom, 0.0)] {
+        for v in ring.iter() {
+            let _ = write!(vertices, "{} {} {}  ", v[0], v[1], z - centroid_z);
+        }
+    }
+    Some(PegTip { vertices: vertices.trim_end().to_string(), centroid_z })
 }
 
 fn quat_str(q: &UnitQuaternion<f64>) -> String {
@@ -147,12 +255,31 @@ fn v3(v: &[f64; 3]) -> String {
     format!("{} {} {}", v[0], v[1], v[2])
 }
 
+/// Driver-level physics of the scene beyond the object file (defaults: the original physics).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SceneOptions {
+    /// Scale on the Panda's identified Coulomb joint friction [`panda::COULOMB`] (0: none).
+    pub joint_friction_scale: f64,
+}
+
+/// Writes the scene's MJCF with the default options ([`scene_xml_with`]).
+pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> String {
+    scene_xml_with(obj, hole, start_q, &SceneOptions::default())
+}
+
 /// Writes the scene's MJCF. The hole body starts at `hole` (the driver moves it per trial); a
 /// keyframe `start` holds `start_q` when given.
-pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> String {
+pub fn scene_xml_with(
+    obj: &ObjectSpec,
+    hole: &Pose,
+    start_q: Option<&[f64; 7]>,
+    opts: &SceneOptions,
+) -> String {
     let mut x = String::new();
     let f = obj.friction;
-    let multiccd = matches!(obj.profile, Profile::Cylinder { .. } | Profile::Prism { .. });
+    // Round and mesh pegs (the prism, a chamfered tip) need multi-point CCD.
+    let multiccd =
+        matches!(obj.profile, Profile::Cylinder { .. } | Profile::Prism { .. }) || obj.peg_chamfer_m > 0.0;
     let _ = writeln!(x, "<mujoco model=\"tacdiff-panda-{}\">", xml_escape(&obj.name));
     let _ = writeln!(
         x,
@@ -180,14 +307,25 @@ pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> S
     let _ = writeln!(x, "  </default>");
 
     let l = obj.length_m;
+    let c = obj.peg_chamfer_m;
+    let tip_mesh = peg_tip(obj);
+    let mut assets = String::new();
     if let Profile::Prism { sides, side_m } = &obj.profile {
+        // The prism's straight part ends where the chamfer begins.
+        let half = 0.5 * (l - c);
         let mut verts = String::new();
-        for z in [0.5 * l, -0.5 * l] {
+        for z in [half, -half] {
             for v in prism_vertices(*sides, *side_m, 0.0) {
                 let _ = write!(verts, "{} {} {}  ", v[0], v[1], z);
             }
         }
-        let _ = writeln!(x, "  <asset><mesh name=\"peg_prism\" vertex=\"{}\"/></asset>", verts.trim_end());
+        let _ = writeln!(assets, "    <mesh name=\"peg_prism\" vertex=\"{}\"/>", verts.trim_end());
+    }
+    if let Some(t) = &tip_mesh {
+        let _ = writeln!(assets, "    <mesh name=\"peg_tip\" vertex=\"{}\"/>", t.vertices);
+    }
+    if !assets.is_empty() {
+        let _ = writeln!(x, "  <asset>\n{assets}  </asset>");
     }
 
     let _ = writeln!(x, "  <worldbody>");
@@ -209,7 +347,7 @@ pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> S
         quat_str(&hole.rotation)
     );
     for (i, b) in hole_boxes(obj).iter().enumerate() {
-        let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), b.yaw);
+        let q = b.rotation();
         let _ = writeln!(
             x,
             "      <geom name=\"hole{i}\" class=\"hole\" pos=\"{}\" size=\"{}\" quat=\"{}\"/>",
@@ -249,9 +387,14 @@ pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> S
             it[4],
             it[5]
         );
+        let friction = if opts.joint_friction_scale > 0.0 {
+            format!(" frictionloss=\"{}\"", opts.joint_friction_scale * panda::COULOMB[i])
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             x,
-            "{indent}<joint name=\"joint{}\" type=\"hinge\" axis=\"0 0 1\" range=\"{} {}\" damping=\"{}\" armature=\"{}\"/>",
+            "{indent}<joint name=\"joint{}\" type=\"hinge\" axis=\"0 0 1\" range=\"{} {}\" damping=\"{}\" armature=\"{}\"{friction}/>",
             i + 1,
             panda::Q_MIN[i],
             panda::Q_MAX[i],
@@ -306,31 +449,28 @@ pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> S
     let tip = panda::HAND_TCP_D + l - obj.grasp_depth_m;
     let _ = writeln!(x, "{indent}<body name=\"{}\" pos=\"0 0 {tip}\">", names::PEG);
     indent.push_str("  ");
+    // The straight part spans z in [-l, -c]; a chamfered tip (a convex frustum) fills [-c, 0].
+    let (zc, hl) = (-0.5 * (l + c), 0.5 * (l - c));
     match &obj.profile {
         Profile::Box { size_x_m, size_y_m } => {
             let _ = writeln!(
                 x,
-                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"box\" pos=\"0 0 {}\" size=\"{} {} {}\"/>",
-                -0.5 * l,
+                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"box\" pos=\"0 0 {zc}\" size=\"{} {} {hl}\"/>",
                 0.5 * size_x_m,
                 0.5 * size_y_m,
-                0.5 * l
             );
         }
         Profile::Cylinder { diameter_m, .. } => {
             let _ = writeln!(
                 x,
-                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"cylinder\" pos=\"0 0 {}\" size=\"{} {}\"/>",
-                -0.5 * l,
+                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"cylinder\" pos=\"0 0 {zc}\" size=\"{} {hl}\"/>",
                 0.5 * diameter_m,
-                0.5 * l
             );
         }
         Profile::Prism { .. } => {
             let _ = writeln!(
                 x,
-                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"mesh\" mesh=\"peg_prism\" pos=\"0 0 {}\"/>",
-                -0.5 * l
+                "{indent}<geom name=\"peg0\" class=\"peg\" type=\"mesh\" mesh=\"peg_prism\" pos=\"0 0 {zc}\"/>"
             );
         }
         Profile::Key { rects } => {
@@ -347,6 +487,13 @@ pub fn scene_xml(obj: &ObjectSpec, hole: &Pose, start_q: Option<&[f64; 7]>) -> S
                 );
             }
         }
+    }
+    if let Some(t) = &tip_mesh {
+        let _ = writeln!(
+            x,
+            "{indent}<geom name=\"peg_tip\" class=\"peg\" type=\"mesh\" mesh=\"peg_tip\" pos=\"0 0 {}\"/>",
+            t.centroid_z
+        );
     }
     let _ = writeln!(x, "{indent}<site name=\"tcp\" size=\"0.002\" rgba=\"1 0 0 1\"/>");
     // Close peg, hand, links 7..1.
