@@ -117,7 +117,11 @@ fn is_tree_or_task(file: &str) -> bool {
 
 #[test]
 fn quoted_trees_and_tasks_validate() {
-    let files: Vec<String> = quoted_files().into_iter().filter(|f| is_tree_or_task(f)).collect();
+    // The plugin-kinds example needs its two libraries built first: tests/plugin_kinds.rs builds,
+    // validates and runs it, and tests/plugins_outside.rs runs it from builds outside the checkout.
+    let needs_built_plugins = |f: &str| f.starts_with("doc/examples/plugin-kinds/");
+    let files: Vec<String> =
+        quoted_files().into_iter().filter(|f| is_tree_or_task(f) && !needs_built_plugins(f)).collect();
     assert!(files.len() >= 3, "only {files:?} quoted");
     let args: Vec<&str> = std::iter::once("validate").chain(files.iter().map(String::as_str)).collect();
     let out = tacdiff(&args);
