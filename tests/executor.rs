@@ -1,9 +1,10 @@
 //! The executor on the point-mass driver: policies in virtual time, safe refusal of bad
 //! observations, determinism, and no allocation on the steady 1 kHz path.
+
 #![allow(clippy::field_reassign_with_default)]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tacdiff_core::executor::EndReason;
@@ -14,37 +15,10 @@ use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::task::load_task;
 
-/// Counts allocations made by the current thread (tests run in parallel threads).
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is a const-initialised thread-local.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::alloc_count::Counting = common::alloc_count::Counting;
 
-fn allocations() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
+use common::alloc_count::allocations;
 
 /// A policy that pushes down with a constant force, or returns NaN, counting its calls.
 struct Push {

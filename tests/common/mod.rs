@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests that drive the `tacdiff` binary.
 #![allow(dead_code)]
 
+pub mod alloc_count;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -166,10 +166,8 @@ pub trait ExportDriver: Sized + 'static {
 
 mod glue {
     use super::{DriverContext, DriverInfo, DriverState, DriverVTable, ExportDriver, JOINTS, TrialSetup};
-    use crate::export::{Instance, destroy, last_error, panic_message, set_library_error, with_instance};
-    use crate::{STATUS_ERROR, STATUS_OK, STATUS_PANIC};
+    use crate::export::{destroy, last_error, with_instance};
     use std::ffi::c_void;
-    use std::panic::{AssertUnwindSafe, catch_unwind};
 
     unsafe extern "C" fn create<T: ExportDriver>(
         values: *const f64,
@@ -185,22 +183,8 @@ mod glue {
         };
         // SAFETY: the host passes a readable context.
         let context = unsafe { &*context };
-        match catch_unwind(AssertUnwindSafe(|| T::create(values, context))) {
-            Ok(Ok(inner)) => {
-                let boxed = Box::new(Instance { inner, last_error: String::new() });
-                // SAFETY: `out` is writable by contract.
-                unsafe { *out = Box::into_raw(boxed).cast() };
-                STATUS_OK
-            }
-            Ok(Err(msg)) => {
-                set_library_error(msg);
-                STATUS_ERROR
-            }
-            Err(p) => {
-                set_library_error(panic_message(p.as_ref()));
-                STATUS_PANIC
-            }
-        }
+        // SAFETY: `out` is writable by contract.
+        unsafe { crate::export::emplace(out, || T::create(values, context)) }
     }
 
     unsafe extern "C" fn info<T: ExportDriver>(instance: *mut c_void, out: *mut DriverInfo) -> i32 {

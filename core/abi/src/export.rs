@@ -43,7 +43,18 @@ where
         set_library_error("parameters are not UTF-8".into());
         return STATUS_ERROR;
     };
-    match catch_unwind(AssertUnwindSafe(|| make(text))) {
+    // SAFETY: `out` is writable by this function's contract.
+    unsafe { emplace(out, || make(text)) }
+}
+
+/// Makes an instance with `make`, its panics caught, and on success boxes it into `*out`; an
+/// error or a panic becomes the library's last error and the matching status. Every kind's
+/// `create` ends here.
+///
+/// # Safety
+/// `out` must be writable.
+pub(crate) unsafe fn emplace<T>(out: *mut *mut c_void, make: impl FnOnce() -> Result<T, String>) -> i32 {
+    match catch_unwind(AssertUnwindSafe(make)) {
         Ok(Ok(inner)) => {
             let boxed = Box::new(Instance { inner, last_error: String::new() });
             // SAFETY: `out` is writable by contract.

@@ -142,10 +142,8 @@ pub trait ExportPrimitive: Sized + 'static {
 
 mod glue {
     use super::{ExportPrimitive, PrimitiveCommand, PrimitiveInput, PrimitiveVTable};
-    use crate::export::{Instance, destroy, last_error, panic_message, set_library_error, with_instance};
-    use crate::{STATUS_ERROR, STATUS_OK, STATUS_PANIC};
+    use crate::export::{destroy, last_error, with_instance};
     use std::ffi::c_void;
-    use std::panic::{AssertUnwindSafe, catch_unwind};
 
     unsafe extern "C" fn create<T: ExportPrimitive>(
         values: *const f64,
@@ -158,22 +156,8 @@ mod glue {
             // SAFETY: the host passes `count` readable values.
             unsafe { std::slice::from_raw_parts(values, count) }
         };
-        match catch_unwind(AssertUnwindSafe(|| T::create(values))) {
-            Ok(Ok(inner)) => {
-                let boxed = Box::new(Instance { inner, last_error: String::new() });
-                // SAFETY: `out` is writable by contract.
-                unsafe { *out = Box::into_raw(boxed).cast() };
-                STATUS_OK
-            }
-            Ok(Err(msg)) => {
-                set_library_error(msg);
-                STATUS_ERROR
-            }
-            Err(p) => {
-                set_library_error(panic_message(p.as_ref()));
-                STATUS_PANIC
-            }
-        }
+        // SAFETY: `out` is writable by contract.
+        unsafe { crate::export::emplace(out, || T::create(values)) }
     }
 
     unsafe extern "C" fn start<T: ExportPrimitive>(
