@@ -3,12 +3,12 @@
 
 use super::external::{read_error, status_error};
 use super::external_params::{declared, values};
+use super::external_pose::{pose, quaternion};
 use crate::driver::{DriverContext, DriverError, DriverFactory, DriverInfo, RobotDriver, TrialSetup};
-use crate::nalgebra::{Quaternion, Translation3, UnitQuaternion};
 use crate::params::{ParamSpec, Params};
 use crate::plugin::{ExternalLibrary, PluginError};
 use crate::robot::{RobotModel, RobotState};
-use crate::spatial::{Jacobian, JointMatrix, JointVector, Pose, Twist, Wrench};
+use crate::spatial::{Jacobian, JointMatrix, JointVector, Twist, Wrench};
 use std::ffi::c_void;
 use tacdiff_abi::{DriverState, DriverVTable, STATUS_OK};
 
@@ -32,18 +32,6 @@ impl ExternalDriverFactory {
         // SAFETY: as in `new`.
         unsafe { &*self.lib.vtable_ptr().cast::<DriverVTable>() }
     }
-}
-
-fn quaternion(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
-}
-
-fn pose(position: &[f64; 3], orientation: &[f64; 4]) -> Pose {
-    let [w, x, y, z] = *orientation;
-    Pose::from_parts(
-        Translation3::new(position[0], position[1], position[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    )
 }
 
 impl DriverFactory for ExternalDriverFactory {

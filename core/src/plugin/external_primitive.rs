@@ -4,12 +4,13 @@
 
 use super::external::{read_error, status_error};
 use super::external_params::{declared, values};
+use super::external_pose::{pose, quaternion};
 use crate::command::{Command, FeedForward};
-use crate::nalgebra::{Matrix6, Quaternion, Translation3, UnitQuaternion, Vector6};
+use crate::nalgebra::{Matrix6, Vector6};
 use crate::params::{ParamSpec, Params};
 use crate::plugin::{ExternalLibrary, PluginError};
 use crate::primitive::{Primitive, PrimitiveFactory, Status, TickContext};
-use crate::spatial::{Pose, Wrench};
+use crate::spatial::Wrench;
 use std::ffi::c_void;
 use tacdiff_abi::primitive::{FEED_FORWARD_POLICY, FEED_FORWARD_WRENCH};
 use tacdiff_abi::{PrimitiveCommand, PrimitiveInput, PrimitiveStatus, PrimitiveVTable, STATUS_OK};
@@ -80,10 +81,6 @@ struct ExternalPrimitive {
 // SAFETY: an instance is used by one thread at a time (the executor's), as the ABI requires.
 unsafe impl Send for ExternalPrimitive {}
 
-fn quaternion(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    [q.w, q.i, q.j, q.k]
-}
-
 fn fill_input(input: &mut PrimitiveInput, ctx: &TickContext<'_>) {
     let p = ctx.state.pose.translation.vector;
     let h = ctx.hole.translation.vector;
@@ -130,11 +127,7 @@ fn from_abi(c: &PrimitiveCommand, cmd: &mut Command) -> Result<(), PluginError> 
             return Err(PluginError::Failed(format!("its command has the unknown feed_forward {other}")));
         }
     };
-    let [w, x, y, z] = c.orientation;
-    cmd.pose = Pose::from_parts(
-        Translation3::new(c.position_m[0], c.position_m[1], c.position_m[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    );
+    cmd.pose = pose(&c.position_m, &c.orientation);
     cmd.twist = Vector6::from_column_slice(&c.twist);
     cmd.acceleration = Vector6::from_column_slice(&c.acceleration);
     cmd.stiffness = Matrix6::from_row_slice(&c.stiffness);

@@ -4,6 +4,7 @@
 mod external;
 mod external_driver;
 mod external_params;
+mod external_pose;
 mod external_primitive;
 mod registry;
 
