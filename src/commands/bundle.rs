@@ -17,7 +17,7 @@ use std::process::ExitCode;
 /// cannot drift from what `.ci/setup` installs.
 const MUJOCO_SETUP: &str = include_str!("../../.ci/setup-mujoco.sh");
 const TORCH_SETUP: &str = include_str!("../../plugins/policy-torch/scripts/setup-libtorch.sh");
-const ONNX_SETUP: &str = include_str!("../../plugins/diffusion-model/scripts/setup-onnxruntime.sh");
+const ONNX_SETUP: &str = include_str!("../../core/diffusion-model/scripts/setup-onnxruntime.sh");
 
 /// Where, under the bundle, the binary and its libraries lie.
 const LIB_DIR: &str = "lib/tacdiff";
@@ -39,7 +39,7 @@ fn source_of(file: &str) -> String {
         format!("MuJoCo: PyPI wheel mujoco=={}, installed by .ci/setup-mujoco.sh", v(MUJOCO_SETUP, "VERSION"))
     } else if file.starts_with("libonnxruntime") {
         format!(
-            "ONNX Runtime: PyPI wheel onnxruntime=={}, installed by plugins/diffusion-model/scripts/setup-onnxruntime.sh",
+            "ONNX Runtime: PyPI wheel onnxruntime=={}, installed by core/diffusion-model/scripts/setup-onnxruntime.sh",
             v(ONNX_SETUP, "want_ort")
         )
     } else {

@@ -1,7 +1,7 @@
 //! The native sampler against ONNX Runtime running the authors' released graphs.
 //!
-//! 1. plugins/diffusion-model/scripts/setup-onnxruntime.sh
-//! 2. .runtime/onnx/bin/python plugins/diffusion-model/scripts/onnx_reference.py \
+//! 1. core/diffusion-model/scripts/setup-onnxruntime.sh
+//! 2. .runtime/onnx/bin/python core/diffusion-model/scripts/onnx_reference.py \
 //!    ../shared/reference/tacdiffusion-onnx OUT.json
 //! 3. cargo run --release -p tacdiff-policy-native --features onnx --example onnx_compare -- OUT.json
 //!

@@ -109,7 +109,7 @@ pub fn find_library(explicit: Option<&Path>) -> Result<PathBuf, OnnxError> {
     }
     let list: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
     Err(OnnxError::Library(format!(
-        "{LIBRARY_FILE} not found (from {from}: {}); run plugins/diffusion-model/scripts/setup-onnxruntime.sh \
+        "{LIBRARY_FILE} not found (from {from}: {}); run core/diffusion-model/scripts/setup-onnxruntime.sh \
          or set ORT_DYLIB_PATH",
         list.join(", ")
     )))

@@ -31,7 +31,7 @@ fn python() -> Option<PathBuf> {
         }
     }
     eprintln!(
-        "skipping: no onnxruntime environment ({} or {}; run plugins/diffusion-model/scripts/setup-onnxruntime.sh \
+        "skipping: no onnxruntime environment ({} or {}; run core/diffusion-model/scripts/setup-onnxruntime.sh \
          or set TACDIFF_ONNX_PYTHON)",
         candidates[0].display(),
         candidates[1].display()
