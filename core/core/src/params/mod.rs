@@ -24,6 +24,8 @@ pub enum ParamKind {
     Text,
     /// A file path, resolved relative to the file that names it.
     Path,
+    /// One of a closed set of names (see [`Choice`]).
+    Choice(&'static [&'static str]),
 }
 
 /// A parameter's default.
@@ -187,6 +189,7 @@ impl ParamSpec {
             ParamKind::Bool => "bool".into(),
             ParamKind::Text => "string".into(),
             ParamKind::Path => "path".into(),
+            ParamKind::Choice(names) => format!("one of {}", names.join(", ")),
         }
     }
 }
@@ -229,6 +232,15 @@ impl Params {
     /// Parameters from already-validated values.
     pub fn from_map(values: BTreeMap<String, ParamValue>) -> Self {
         Self { values, misses: Mutex::default() }
+    }
+
+    /// The stored value of `name`, whatever its type.
+    pub fn value(&self, name: &str) -> Option<&ParamValue> {
+        self.values.get(name)
+    }
+
+    pub(crate) fn record_miss(&self, name: &str) {
+        self.miss(name);
     }
 
     fn miss(&self, name: &str) {
@@ -346,7 +358,9 @@ impl Params {
     }
 }
 
+mod typed;
 mod yaml;
+pub use typed::{Choice, Param, ParamType, concat};
 pub use yaml::{ExprContext, params_from_yaml};
 
 #[cfg(test)]

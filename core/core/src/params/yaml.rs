@@ -207,5 +207,9 @@ fn check(spec: &ParamSpec, v: &Value) -> Result<ParamValue, String> {
         ParamKind::Bool => v.as_bool().map(ParamValue::Bool).ok_or_else(want),
         ParamKind::Text => v.as_str().map(|s| ParamValue::Text(s.to_string())).ok_or_else(want),
         ParamKind::Path => v.as_str().map(|s| ParamValue::Text(s.to_string())).ok_or_else(want),
+        ParamKind::Choice(names) => match v.as_str() {
+            Some(s) if names.contains(&s) => Ok(ParamValue::Text(s.to_string())),
+            _ => Err(format!("expected one of {}, got {}", names.join(", "), describe(v))),
+        },
     }
 }
