@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tacdiff_core::executor::EndReason;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::{PluginError, PluginSource, Registry};
 use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use tacdiff_core::robot::{RobotModel, RobotState};
@@ -34,7 +34,9 @@ impl Policy for Push {
     }
 }
 
-const PUSH_PARAMS: &[ParamSpec] = &[ParamSpec::scalar("force_n", "N", 8.0, -100.0, 100.0, "push")];
+const FORCE: Param<f64> = Param::scalar("force_n", "N", 8.0, -100.0, 100.0, "push");
+
+const PUSH_PARAMS: &[ParamSpec] = &[FORCE.spec()];
 
 struct PushFactory(Arc<std::sync::atomic::AtomicU64>);
 
@@ -49,7 +51,7 @@ impl PolicyFactory for PushFactory {
         PUSH_PARAMS
     }
     fn create(&self, p: &Params) -> Result<Box<dyn Policy>, PluginError> {
-        Ok(Box::new(Push { force: p.scalar("force_n") as f32, calls: self.0.clone() }))
+        Ok(Box::new(Push { force: p.get(FORCE) as f32, calls: self.0.clone() }))
     }
 }
 

@@ -23,7 +23,7 @@ root:
           slide_stiffness: [0, 0, 0, 100, 100, 0]
           yaw_torque_nm: 0.0626
           yaw_frequency_hz: 1.0943
-          engaged_depth_m: 0.002
+          engage_depth_m: 0.002
           engaged_yaw_stiffness: 1.0
           drop_time_s: 0.2824
           insert_corner_force_n: 1.1972

@@ -26,5 +26,5 @@ root:
           slide_stiffness: [0, 0, 0, 100, 100, 0]
           yaw_torque_nm: 0.05
           yaw_frequency_hz: 1.0
-          engaged_depth_m: 0.002
+          engage_depth_m: 0.002
           engaged_yaw_stiffness: 1.0

@@ -13,7 +13,7 @@ root:
     - action:
         primitive: expert_insert
         params:
-          mode: 1
+          mode: detect
           push_n: 10
           depth_m: 0.02
           search_amplitude: [5.0, 5.0, 10.0, 0.0, 0.0, 0.0]

@@ -1,58 +1,58 @@
 //! `approach`: move to a pose above the hole under impedance (the reference skill's phase p0).
 
 use crate::factory::SkillFactory;
-use crate::motion::{impedance, in_hole, set_impedance, slerp, still, trapezoid};
+use crate::impedance::{self, Impedance};
+use crate::motion::{in_hole, set_impedance, slerp, still, trapezoid};
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::{Translation3, Vector3};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamDefault, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Twist, Wrench};
 
+const HEIGHT: Param<f64> = Param::scalar(
+    "height_m",
+    "m",
+    0.01,
+    -0.5,
+    1.0,
+    "target height of the TCP above the hole entry, along the hole axis",
+);
+const OFFSET: Param<[f64; 2]> = Param::vector(
+    "offset_m",
+    "m",
+    &[0.0, 0.0],
+    -0.5,
+    0.5,
+    "target offset across the hole axis (x, y in the hole frame)",
+);
+const SPEED: Param<f64> =
+    Param::scalar("speed_m_s", "m/s", 0.1, 1e-4, 1.0, "translational speed limit of the set-point");
+const ACCELERATION: Param<f64> = Param::scalar(
+    "acceleration_m_s2",
+    "m/s^2",
+    0.5,
+    1e-3,
+    10.0,
+    "translational acceleration limit of the set-point",
+);
+const STIFFNESS: Param<[f64; 6]> = impedance::STIFFNESS
+    .with_default(ParamDefault::Vector(&[1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0]))
+    .with_doc("Cartesian stiffness K in the target frame");
+const TOLERANCE: Param<f64> =
+    Param::scalar("tolerance_m", "m", 0.001, 1e-5, 0.1, "success when the TCP is this close to the target");
+const SETTLE_SPEED: Param<f64> =
+    Param::scalar("settle_speed_m_s", "m/s", 0.01, 1e-5, 1.0, "and slower than this");
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar(
-        "height_m",
-        "m",
-        0.01,
-        -0.5,
-        1.0,
-        "target height of the TCP above the hole entry, along the hole axis",
-    ),
-    ParamSpec::vector(
-        "offset_m",
-        "m",
-        &[0.0, 0.0],
-        -0.5,
-        0.5,
-        "target offset across the hole axis (x, y in the hole frame)",
-    ),
-    ParamSpec::scalar("speed_m_s", "m/s", 0.1, 1e-4, 1.0, "translational speed limit of the set-point"),
-    ParamSpec::scalar(
-        "acceleration_m_s2",
-        "m/s^2",
-        0.5,
-        1e-3,
-        10.0,
-        "translational acceleration limit of the set-point",
-    ),
-    ParamSpec::vector(
-        "stiffness",
-        "N/m, Nm/rad",
-        &[1500.0, 1500.0, 1500.0, 100.0, 100.0, 100.0],
-        0.0,
-        1e5,
-        "Cartesian stiffness K in the target frame",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
-    ParamSpec::scalar(
-        "tolerance_m",
-        "m",
-        0.001,
-        1e-5,
-        0.1,
-        "success when the TCP is this close to the target",
-    ),
-    ParamSpec::scalar("settle_speed_m_s", "m/s", 0.01, 1e-5, 1.0, "and slower than this"),
+    HEIGHT.spec(),
+    OFFSET.spec(),
+    SPEED.spec(),
+    ACCELERATION.spec(),
+    STIFFNESS.spec(),
+    impedance::DAMPING_RATIO.spec(),
+    TOLERANCE.spec(),
+    SETTLE_SPEED.spec(),
 ];
 
 /// The approach primitive.
@@ -76,16 +76,16 @@ pub(crate) fn factory() -> SkillFactory {
         "move to a pose above the hole under impedance (reference phase p0)",
         PARAMS,
         |p: &Params| {
-            let (stiffness, zeta) = impedance(p);
+            let Impedance { stiffness, damping_ratio: zeta } = Impedance::read(p);
             Ok(Box::new(Approach {
-                height: p.scalar("height_m"),
-                offset: p.vector::<2>("offset_m"),
-                speed: p.scalar("speed_m_s"),
-                accel: p.scalar("acceleration_m_s2"),
+                height: p.get(HEIGHT),
+                offset: p.get(OFFSET),
+                speed: p.get(SPEED),
+                accel: p.get(ACCELERATION),
                 stiffness,
                 zeta,
-                tolerance: p.scalar("tolerance_m"),
-                settle: p.scalar("settle_speed_m_s"),
+                tolerance: p.get(TOLERANCE),
+                settle: p.get(SETTLE_SPEED),
                 start: Pose::identity(),
                 target: Pose::identity(),
                 started_s: 0.0,

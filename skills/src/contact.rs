@@ -2,39 +2,41 @@
 //! (the reference skill's phase p1).
 
 use crate::factory::SkillFactory;
-use crate::motion::{hole_axis, impedance, set_impedance, still};
+use crate::impedance::{self, Impedance};
+use crate::motion::{hole_axis, set_impedance, still};
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::Translation3;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Twist, Wrench};
 
+const SPEED: Param<f64> =
+    Param::scalar("speed_m_s", "m/s", 0.03, 1e-4, 0.5, "set-point speed along the hole axis");
+const FORCE_THRESHOLD: Param<f64> = Param::scalar(
+    "force_threshold_n",
+    "N",
+    3.0,
+    0.1,
+    100.0,
+    "contact when the external force along the axis exceeds this",
+);
+const MAX_TRAVEL: Param<f64> =
+    Param::scalar("max_travel_m", "m", 0.05, 1e-4, 1.0, "fail when no contact within this travel");
+
+const CENTRE: Param<bool> = Param::flag(
+    "centre",
+    false,
+    "move down the nominal hole axis itself (true) or along it from where the TCP is (false)",
+);
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("speed_m_s", "m/s", 0.03, 1e-4, 0.5, "set-point speed along the hole axis"),
-    ParamSpec::scalar(
-        "force_threshold_n",
-        "N",
-        3.0,
-        0.1,
-        100.0,
-        "contact when the external force along the axis exceeds this",
-    ),
-    ParamSpec::scalar("max_travel_m", "m", 0.05, 1e-4, 1.0, "fail when no contact within this travel"),
-    ParamSpec::vector(
-        "stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 500.0, 100.0, 100.0, 100.0],
-        0.0,
-        1e5,
-        "Cartesian stiffness K",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
-    ParamSpec::flag(
-        "centre",
-        false,
-        "move down the nominal hole axis itself (true) or along it from where the TCP is (false)",
-    ),
+    SPEED.spec(),
+    FORCE_THRESHOLD.spec(),
+    MAX_TRAVEL.spec(),
+    impedance::STIFFNESS.spec(),
+    impedance::DAMPING_RATIO.spec(),
+    CENTRE.spec(),
 ];
 
 /// The contact primitive.
@@ -55,14 +57,14 @@ pub(crate) fn factory() -> SkillFactory {
         "move along the hole axis until the external force exceeds a threshold (reference phase p1)",
         PARAMS,
         |p: &Params| {
-            let (stiffness, zeta) = impedance(p);
+            let Impedance { stiffness, damping_ratio: zeta } = Impedance::read(p);
             Ok(Box::new(Contact {
-                speed: p.scalar("speed_m_s"),
-                threshold: p.scalar("force_threshold_n"),
-                max_travel: p.scalar("max_travel_m"),
+                speed: p.get(SPEED),
+                threshold: p.get(FORCE_THRESHOLD),
+                max_travel: p.get(MAX_TRAVEL),
                 stiffness,
                 zeta,
-                centre: p.flag("centre"),
+                centre: p.get(CENTRE),
                 start: Pose::identity(),
                 started_s: 0.0,
             }))

@@ -14,167 +14,189 @@
 //! (lift, shift and tilt), `drop`, `slide`, `stand`, then `wiggle` / `push`.
 
 use crate::factory::SkillFactory;
+use crate::impedance::{self, DampingFloor};
 use crate::motion::{floor_damping, in_hole, set_impedance, still};
-use crate::state::{DetectorConfig, InsertState, StateDetector};
+use crate::state::{self, DetectorConfig, InsertState, StateDetector};
 use std::f64::consts::TAU;
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::{Unit, UnitQuaternion, Vector3};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamDefault, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Wrench};
 
+const DEPTH: Param<f64> =
+    Param::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis");
+const ALIGN_ONLY: Param<bool> = Param::flag(
+    "align_only",
+    false,
+    "succeed at the end of the stand-up (tilt, drop, slide, stand only), leaving the insertion to the next leaf (a policy)",
+);
+const CORNER: Param<[f64; 2]> = Param::vector(
+    "corner_m",
+    "m",
+    &[0.0175, 0.0125],
+    0.0,
+    0.1,
+    "the direction (x, y in the TCP frame) the peg tilts down along, towards the leading corner of its bottom face; only the direction counts. For a box profile use its half-sizes swapped, [size_y / 2, size_x / 2]: tilting towards the long faces (measured in doc/expert.md)",
+);
+/// Shift towards the hole centre before the corner drops.
+pub const OFFSET: Param<f64> = Param::scalar(
+    "offset_m",
+    "m",
+    0.0035,
+    0.0,
+    0.02,
+    "shift of the peg towards the hole centre (along -x and -y) before the corner drops",
+);
+const SHIFT: Param<[f64; 2]> = Param::vector(
+    "shift_m",
+    "m",
+    &[0.0, 0.0],
+    0.0,
+    0.02,
+    "further shift along -x and -y, per axis, on top of offset_m (a thin profile such as the key's needs different ones)",
+);
+/// Tilt about the axis across the face diagonal.
+pub const TILT: Param<f64> =
+    Param::scalar("tilt_rad", "rad", 0.16, 0.0, 0.5, "tilt about the axis across the face diagonal");
+const LIFT: Param<f64> =
+    Param::scalar("lift_m", "m", 0.003, 0.0, 0.05, "lift above the entry while tilting and shifting");
+/// Duration of the lift, shift and tilt.
+pub const TILT_TIME: Param<f64> =
+    Param::scalar("tilt_time_s", "s", 0.6, 0.01, 10.0, "duration of the lift, shift and tilt");
+/// Duration of the drop.
+pub const DROP_TIME: Param<f64> = Param::scalar(
+    "drop_time_s",
+    "s",
+    0.3,
+    0.0,
+    10.0,
+    "duration of the drop (push only, tilted) before the slide",
+);
+/// Duration of the slide into the corner.
+pub const SLIDE_TIME: Param<f64> =
+    Param::scalar("slide_time_s", "s", 1.5, 0.01, 10.0, "duration of the slide into the corner");
+const TRAVEL: Param<f64> = Param::scalar(
+    "travel_m",
+    "m",
+    0.0035,
+    0.0,
+    0.05,
+    "the lateral push into the corner turns into a pull beyond this offset from the nominal axis (x and y)",
+);
+/// Amplitude of the yaw search torque.
+pub const YAW_TORQUE: Param<f64> = Param::scalar(
+    "yaw_torque_nm",
+    "Nm",
+    0.05,
+    0.0,
+    10.0,
+    "wiggle (after the stand-up, stuck on the lip): amplitude of an oscillating feed-forward torque about the hole axis (yaw search)",
+);
+/// Frequency of the yaw search torque.
+pub const YAW_FREQUENCY: Param<f64> =
+    Param::scalar("yaw_frequency_hz", "Hz", 1.0, 0.0, 20.0, "wiggle: frequency of the yaw search torque");
+const ENGAGE_DEPTH: Param<f64> = state::ENGAGE_DEPTH.with_default(ParamDefault::Scalar(0.002)).with_doc(
+    "state detection: deeper than this the peg is in the hole (push, no yaw search: a round peg would spin)",
+);
+const ENGAGE_SPEED: Param<f64> = state::ENGAGE_SPEED
+    .with_doc("state detection: moving into the hole faster than this counts as sliding in (push)");
+const CONTACT_FORCE: Param<f64> = state::CONTACT_FORCE.with_doc(
+    "state detection: axial contact force above which a peg that is not sliding in is stuck (wiggle)",
+);
+/// Duration of the stand-up.
+pub const STAND_TIME: Param<f64> =
+    Param::scalar("stand_time_s", "s", 1.5, 0.01, 10.0, "duration of the stand-up about the corner");
+/// Push from the stand-up on.
+pub const PUSH: Param<f64> =
+    Param::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis from the stand-up on");
+/// Push while dropping and sliding.
+pub const SLIDE_PUSH: Param<f64> = Param::scalar(
+    "slide_push_n",
+    "N",
+    5.0,
+    0.0,
+    100.0,
+    "push along the TCP z axis while dropping and sliding (low: friction on the lip stays below the lateral push)",
+);
+/// Lateral force into the corner while sliding and standing up.
+pub const CORNER_FORCE: Param<f64> = Param::scalar(
+    "corner_force_n",
+    "N",
+    5.0,
+    0.0,
+    100.0,
+    "lateral feed-forward force along each of +x and +y (into the hole's corner) while sliding and standing up",
+);
+/// Lateral force into the corner while pushing in.
+pub const INSERT_CORNER_FORCE: Param<f64> = Param::scalar(
+    "insert_corner_force_n",
+    "N",
+    1.0,
+    0.0,
+    100.0,
+    "lateral feed-forward force along each of +x and +y while pushing in",
+);
+const TILT_STIFFNESS: Param<[f64; 6]> = Param::vector(
+    "tilt_stiffness",
+    "N/m, Nm/rad",
+    &[1000.0, 1000.0, 2000.0, 100.0, 100.0, 100.0],
+    0.0,
+    1e5,
+    "stiffness K while lifting, shifting and tilting",
+);
+const SLIDE_STIFFNESS: Param<[f64; 6]> = Param::vector(
+    "slide_stiffness",
+    "N/m, Nm/rad",
+    &[0.0, 0.0, 0.0, 100.0, 100.0, 0.0],
+    0.0,
+    1e5,
+    "stiffness K while sliding, standing up and pushing in (low about z: yaw compliance)",
+);
+const ENGAGED_YAW_STIFFNESS: Param<f64> = Param::scalar(
+    "engaged_yaw_stiffness",
+    "Nm/rad",
+    1.0,
+    0.0,
+    1e4,
+    "rotational stiffness about the hole axis once deeper than engage_depth_m (holds a round peg's yaw)",
+);
+const DAMPING_RATIO: Param<f64> = impedance::DAMPING_RATIO
+    .with_default(ParamDefault::Scalar(2.5))
+    .with_range(0.0, 10.0)
+    .with_doc("damping D = 2 zeta sqrt(K) (per unit mass)");
+const MIN_DAMPING: Param<f64> = impedance::MIN_DAMPING.with_default(ParamDefault::Scalar(40.0));
+const MIN_ROT_DAMPING: Param<f64> = impedance::MIN_ROT_DAMPING.with_default(ParamDefault::Scalar(0.2));
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
-    ParamSpec::flag(
-        "align_only",
-        false,
-        "succeed at the end of the stand-up (tilt, drop, slide, stand only), leaving the insertion to the next leaf (a policy)",
-    ),
-    ParamSpec::vector(
-        "corner_m",
-        "m",
-        &[0.0175, 0.0125],
-        0.0,
-        0.1,
-        "the direction (x, y in the TCP frame) the peg tilts down along, towards the leading corner of its bottom face; only the direction counts. For a box profile use its half-sizes swapped, [size_y / 2, size_x / 2]: tilting towards the long faces (measured in doc/expert.md)",
-    ),
-    ParamSpec::scalar(
-        "offset_m",
-        "m",
-        0.0035,
-        0.0,
-        0.02,
-        "shift of the peg towards the hole centre (along -x and -y) before the corner drops",
-    ),
-    ParamSpec::vector(
-        "shift_m",
-        "m",
-        &[0.0, 0.0],
-        0.0,
-        0.02,
-        "further shift along -x and -y, per axis, on top of offset_m (a thin profile such as the key's needs different ones)",
-    ),
-    ParamSpec::scalar("tilt_rad", "rad", 0.16, 0.0, 0.5, "tilt about the axis across the face diagonal"),
-    ParamSpec::scalar("lift_m", "m", 0.003, 0.0, 0.05, "lift above the entry while tilting and shifting"),
-    ParamSpec::scalar("tilt_time_s", "s", 0.6, 0.01, 10.0, "duration of the lift, shift and tilt"),
-    ParamSpec::scalar(
-        "drop_time_s",
-        "s",
-        0.3,
-        0.0,
-        10.0,
-        "duration of the drop (push only, tilted) before the slide",
-    ),
-    ParamSpec::scalar("slide_time_s", "s", 1.5, 0.01, 10.0, "duration of the slide into the corner"),
-    ParamSpec::scalar(
-        "travel_m",
-        "m",
-        0.0035,
-        0.0,
-        0.05,
-        "the lateral push into the corner turns into a pull beyond this offset from the nominal axis (x and y)",
-    ),
-    ParamSpec::scalar(
-        "yaw_torque_nm",
-        "Nm",
-        0.05,
-        0.0,
-        10.0,
-        "wiggle (after the stand-up, stuck on the lip): amplitude of an oscillating feed-forward torque about the hole axis (yaw search)",
-    ),
-    ParamSpec::scalar("yaw_frequency_hz", "Hz", 1.0, 0.0, 20.0, "wiggle: frequency of the yaw search torque"),
-    ParamSpec::scalar(
-        "engaged_depth_m",
-        "m",
-        0.002,
-        0.0,
-        0.1,
-        "state detection: deeper than this the peg is in the hole (push, no yaw search: a round peg would spin)",
-    ),
-    ParamSpec::scalar(
-        "engage_speed_m_s",
-        "m/s",
-        0.004,
-        0.0,
-        1.0,
-        "state detection: moving into the hole faster than this counts as sliding in (push)",
-    ),
-    ParamSpec::scalar(
-        "contact_force_n",
-        "N",
-        3.0,
-        0.0,
-        100.0,
-        "state detection: axial contact force above which a peg that is not sliding in is stuck (wiggle)",
-    ),
-    ParamSpec::scalar("stand_time_s", "s", 1.5, 0.01, 10.0, "duration of the stand-up about the corner"),
-    ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis from the stand-up on"),
-    ParamSpec::scalar(
-        "slide_push_n",
-        "N",
-        5.0,
-        0.0,
-        100.0,
-        "push along the TCP z axis while dropping and sliding (low: friction on the lip stays below the lateral push)",
-    ),
-    ParamSpec::scalar(
-        "corner_force_n",
-        "N",
-        5.0,
-        0.0,
-        100.0,
-        "lateral feed-forward force along each of +x and +y (into the hole's corner) while sliding and standing up",
-    ),
-    ParamSpec::scalar(
-        "insert_corner_force_n",
-        "N",
-        1.0,
-        0.0,
-        100.0,
-        "lateral feed-forward force along each of +x and +y while pushing in",
-    ),
-    ParamSpec::vector(
-        "tilt_stiffness",
-        "N/m, Nm/rad",
-        &[1000.0, 1000.0, 2000.0, 100.0, 100.0, 100.0],
-        0.0,
-        1e5,
-        "stiffness K while lifting, shifting and tilting",
-    ),
-    ParamSpec::vector(
-        "slide_stiffness",
-        "N/m, Nm/rad",
-        &[0.0, 0.0, 0.0, 100.0, 100.0, 0.0],
-        0.0,
-        1e5,
-        "stiffness K while sliding, standing up and pushing in (low about z: yaw compliance)",
-    ),
-    ParamSpec::scalar(
-        "engaged_yaw_stiffness",
-        "Nm/rad",
-        1.0,
-        0.0,
-        1e4,
-        "rotational stiffness about the hole axis once deeper than engaged_depth_m (holds a round peg's yaw)",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 2.5, 0.0, 10.0, "damping D = 2 zeta sqrt(K) (per unit mass)"),
-    ParamSpec::scalar(
-        "min_damping",
-        "N s/m",
-        40.0,
-        0.0,
-        1e4,
-        "translational damping floor where K is (near) zero",
-    ),
-    ParamSpec::scalar(
-        "min_rot_damping",
-        "Nm s/rad",
-        0.2,
-        0.0,
-        1e3,
-        "rotational damping floor where K is (near) zero",
-    ),
+    DEPTH.spec(),
+    ALIGN_ONLY.spec(),
+    CORNER.spec(),
+    OFFSET.spec(),
+    SHIFT.spec(),
+    TILT.spec(),
+    LIFT.spec(),
+    TILT_TIME.spec(),
+    DROP_TIME.spec(),
+    SLIDE_TIME.spec(),
+    TRAVEL.spec(),
+    YAW_TORQUE.spec(),
+    YAW_FREQUENCY.spec(),
+    ENGAGE_DEPTH.spec(),
+    ENGAGE_SPEED.spec(),
+    CONTACT_FORCE.spec(),
+    STAND_TIME.spec(),
+    PUSH.spec(),
+    SLIDE_PUSH.spec(),
+    CORNER_FORCE.spec(),
+    INSERT_CORNER_FORCE.spec(),
+    TILT_STIFFNESS.spec(),
+    SLIDE_STIFFNESS.spec(),
+    ENGAGED_YAW_STIFFNESS.spec(),
+    DAMPING_RATIO.spec(),
+    MIN_DAMPING.spec(),
+    MIN_ROT_DAMPING.spec(),
 ];
 
 /// The corner-insert primitive.
@@ -202,8 +224,7 @@ pub struct CornerInsert {
     k_tilt: [f64; 6],
     k_slide: [f64; 6],
     zeta: f64,
-    d_min: f64,
-    d_rot_min: f64,
+    floor: DampingFloor,
     started_s: f64,
     tilted: UnitQuaternion<f64>,
     upright: UnitQuaternion<f64>,
@@ -213,47 +234,44 @@ pub struct CornerInsert {
     phase: &'static str,
 }
 
+/// The primitive's name in trees.
+pub const NAME: &str = "corner_insert";
+
 pub(crate) fn factory() -> SkillFactory {
     SkillFactory::new(
-        "corner_insert",
+        NAME,
         "corner-first tilted insertion: drop one corner into the hole, slide it into the hole's corner, stand the peg up yaw-compliant, push in",
         PARAMS,
         |p: &Params| {
             Ok(Box::new(CornerInsert {
-                depth: p.scalar("depth_m"),
-                align_only: p.flag("align_only"),
-                corner: p.vector::<2>("corner_m"),
-                offset: p.scalar("offset_m"),
-                shift: p.vector::<2>("shift_m"),
-                tilt: p.scalar("tilt_rad"),
-                lift: p.scalar("lift_m"),
-                t_tilt: p.scalar("tilt_time_s"),
-                t_drop: p.scalar("drop_time_s"),
-                t_slide: p.scalar("slide_time_s"),
-                travel: p.scalar("travel_m"),
-                yaw_tau: p.scalar("yaw_torque_nm"),
-                yaw_f: p.scalar("yaw_frequency_hz"),
-                engaged: p.scalar("engaged_depth_m"),
-                engaged_k_yaw: p.scalar("engaged_yaw_stiffness"),
-                t_stand: p.scalar("stand_time_s"),
-                push: p.scalar("push_n"),
-                slide_push: p.scalar("slide_push_n"),
-                fc: p.scalar("corner_force_n"),
-                fc_in: p.scalar("insert_corner_force_n"),
-                k_tilt: p.vector::<6>("tilt_stiffness"),
-                k_slide: p.vector::<6>("slide_stiffness"),
-                zeta: p.scalar("damping_ratio"),
-                d_min: p.scalar("min_damping"),
-                d_rot_min: p.scalar("min_rot_damping"),
+                depth: p.get(DEPTH),
+                align_only: p.get(ALIGN_ONLY),
+                corner: p.get(CORNER),
+                offset: p.get(OFFSET),
+                shift: p.get(SHIFT),
+                tilt: p.get(TILT),
+                lift: p.get(LIFT),
+                t_tilt: p.get(TILT_TIME),
+                t_drop: p.get(DROP_TIME),
+                t_slide: p.get(SLIDE_TIME),
+                travel: p.get(TRAVEL),
+                yaw_tau: p.get(YAW_TORQUE),
+                yaw_f: p.get(YAW_FREQUENCY),
+                engaged: p.get(ENGAGE_DEPTH),
+                engaged_k_yaw: p.get(ENGAGED_YAW_STIFFNESS),
+                t_stand: p.get(STAND_TIME),
+                push: p.get(PUSH),
+                slide_push: p.get(SLIDE_PUSH),
+                fc: p.get(CORNER_FORCE),
+                fc_in: p.get(INSERT_CORNER_FORCE),
+                k_tilt: p.get(TILT_STIFFNESS),
+                k_slide: p.get(SLIDE_STIFFNESS),
+                zeta: p.get(DAMPING_RATIO),
+                floor: DampingFloor::read(p),
                 started_s: 0.0,
                 tilted: UnitQuaternion::identity(),
                 upright: UnitQuaternion::identity(),
-                detector: StateDetector::new(DetectorConfig {
-                    engage_depth_m: p.scalar("engaged_depth_m"),
-                    engage_speed_m_s: p.scalar("engage_speed_m_s"),
-                    contact_force_n: p.scalar("contact_force_n"),
-                    ..DetectorConfig::default()
-                }),
+                detector: StateDetector::new(DetectorConfig::read(p)),
                 wiggle_s: 0.0,
                 phase: "tilt",
             }))
@@ -264,7 +282,7 @@ pub(crate) fn factory() -> SkillFactory {
 impl CornerInsert {
     fn set_gains(&self, cmd: &mut Command, k: &[f64; 6]) {
         set_impedance(cmd, k, self.zeta);
-        floor_damping(cmd, self.d_min, self.d_rot_min);
+        floor_damping(cmd, self.floor.translational, self.floor.rotational);
     }
 }
 
@@ -425,7 +443,7 @@ mod tests {
         let (seen, tz) = run(p.as_mut(), 3.9, 1.0, 0.0, 10.0)?;
         assert_eq!(seen, ["wiggle"]);
         assert!((tz - 0.05).abs() < 1e-3, "{tz}");
-        // In the hole (past engaged_depth_m): push, no search torque.
+        // In the hole (past engage_depth_m): push, no search torque.
         let (seen, tz) = run(p.as_mut(), 4.9, 0.5, 0.003, 10.0)?;
         assert_eq!(seen, ["push"]);
         assert_eq!(tz, 0.0);

@@ -6,18 +6,19 @@
 //! is lifted by `lift_m` and re-centred on the nominal hole axis before the search resumes.
 
 use crate::factory::SkillFactory;
+use crate::impedance;
 use crate::motion::{in_hole, still};
-use crate::state::{DetectorConfig, InsertState, StateDetector};
+use crate::state::{self, DetectorConfig, InsertState, SearchMode, StateDetector};
 use std::f64::consts::{FRAC_PI_2, TAU};
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::Vector3;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Wrench, damping_for, diagonal6};
 
 /// The reference skill's search oscillation (see [`search_wrench`]): amplitude per axis.
-pub const SEARCH_AMPLITUDE: ParamSpec = ParamSpec::vector(
+pub const SEARCH_AMPLITUDE: Param<[f64; 6]> = Param::vector(
     "search_amplitude",
     "N, Nm",
     &[3.0, 3.0, 0.0, 0.3, 0.3, 0.0],
@@ -26,7 +27,7 @@ pub const SEARCH_AMPLITUDE: ParamSpec = ParamSpec::vector(
     "search: feed-forward oscillation amplitude per axis, TCP frame (search_a)",
 );
 /// Frequency per axis of the search oscillation.
-pub const SEARCH_FREQUENCY: ParamSpec = ParamSpec::vector(
+pub const SEARCH_FREQUENCY: Param<[f64; 6]> = Param::vector(
     "search_frequency_hz",
     "Hz",
     &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
@@ -35,7 +36,7 @@ pub const SEARCH_FREQUENCY: ParamSpec = ParamSpec::vector(
     "search: oscillation frequency per axis (search_f)",
 );
 /// Phase per axis of the search oscillation.
-pub const SEARCH_PHASE: ParamSpec = ParamSpec::vector(
+pub const SEARCH_PHASE: Param<[f64; 6]> = Param::vector(
     "search_phase_rad",
     "rad",
     &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
@@ -44,115 +45,99 @@ pub const SEARCH_PHASE: ParamSpec = ParamSpec::vector(
     "search: oscillation phase per axis (search_phi)",
 );
 
+const PUSH: Param<f64> =
+    Param::scalar("push_n", "N", 10.0, 0.0, 100.0, "constant push along the TCP z axis (f_push)");
+const DEPTH: Param<f64> =
+    Param::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis");
+/// Stiffness during the search.
+pub const SEARCH_STIFFNESS: Param<[f64; 6]> = Param::vector(
+    "search_stiffness",
+    "N/m, Nm/rad",
+    &[500.0, 500.0, 0.0, 50.0, 50.0, 50.0],
+    0.0,
+    1e5,
+    "search: Cartesian stiffness K about the nominal hole axis",
+);
+const INSERT_STIFFNESS: Param<[f64; 6]> = Param::vector(
+    "insert_stiffness",
+    "N/m, Nm/rad",
+    &[500.0, 500.0, 0.0, 800.0, 800.0, 800.0],
+    0.0,
+    1e5,
+    "insertion (peg sliding in): Cartesian stiffness K",
+);
+const AXIAL_DAMPING: Param<f64> = Param::scalar(
+    "axial_damping_n_s_m",
+    "N s/m",
+    40.0,
+    0.0,
+    1e4,
+    "damping along the hole axis, where K is zero (stops the peg hopping on the lip)",
+);
+const CENTRE: Param<bool> = Param::flag(
+    "centre",
+    true,
+    "lateral set-point on the nominal hole axis (true) or where the peg is at the start (false)",
+);
+const STUCK_TIME: Param<f64> = Param::scalar(
+    "stuck_time_s",
+    "s",
+    0.0,
+    0.0,
+    100.0,
+    "lift and re-centre after this long stuck without progress (0: never)",
+);
+const CENTRING_FORCE: Param<f64> = Param::scalar(
+    "centring_force_n",
+    "N",
+    0.0,
+    0.0,
+    100.0,
+    "search: lateral feed-forward pushing away from the contact's centre of pressure (re-centre)",
+);
+const CENTRING_RADIUS: Param<f64> = Param::scalar(
+    "centring_radius_m",
+    "m",
+    0.005,
+    1e-4,
+    0.1,
+    "search: centre-of-pressure offset at which the re-centring force saturates",
+);
+const CENTRING_FILTER: Param<f64> = Param::scalar(
+    "centring_filter_s",
+    "s",
+    0.1,
+    0.0,
+    10.0,
+    "search: time constant of the low-pass on F_ext for the centre of pressure (a rocking peg flips it)",
+);
+const LIFT: Param<f64> = Param::scalar("lift_m", "m", 0.002, 0.0, 0.05, "lift height for a re-centre");
+const LIFT_TIME: Param<f64> = Param::scalar("lift_time_s", "s", 0.3, 0.01, 10.0, "duration of a lift");
+const LIFT_STIFFNESS: Param<f64> =
+    Param::scalar("lift_stiffness_n_m", "N/m", 2000.0, 0.0, 1e5, "stiffness along the axis while lifting");
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "constant push along the TCP z axis (f_push)"),
-    ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
-    SEARCH_AMPLITUDE,
-    SEARCH_FREQUENCY,
-    SEARCH_PHASE,
-    ParamSpec::vector(
-        "search_stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 0.0, 50.0, 50.0, 50.0],
-        0.0,
-        1e5,
-        "search: Cartesian stiffness K about the nominal hole axis",
-    ),
-    ParamSpec::vector(
-        "insert_stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 0.0, 800.0, 800.0, 800.0],
-        0.0,
-        1e5,
-        "insertion (peg sliding in): Cartesian stiffness K",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
-    ParamSpec::scalar(
-        "axial_damping_n_s_m",
-        "N s/m",
-        40.0,
-        0.0,
-        1e4,
-        "damping along the hole axis, where K is zero (stops the peg hopping on the lip)",
-    ),
-    ParamSpec::flag(
-        "centre",
-        true,
-        "lateral set-point on the nominal hole axis (true) or where the peg is at the start (false)",
-    ),
-    ParamSpec::integer(
-        "mode",
-        1,
-        0.0,
-        1.0,
-        "0: search all the time (no state detection); 1: state detection",
-    ),
-    ParamSpec::scalar(
-        "engage_depth_m",
-        "m",
-        0.001,
-        0.0,
-        0.1,
-        "state detection: deeper than this the peg is in the hole (push straight in)",
-    ),
-    ParamSpec::scalar(
-        "engage_speed_m_s",
-        "m/s",
-        0.004,
-        0.0,
-        1.0,
-        "state detection: moving into the hole faster than this counts as sliding in",
-    ),
-    ParamSpec::scalar(
-        "contact_force_n",
-        "N",
-        3.0,
-        0.0,
-        100.0,
-        "state detection: axial contact force above which the peg touches (F_ext_contact)",
-    ),
-    ParamSpec::scalar(
-        "stuck_time_s",
-        "s",
-        0.0,
-        0.0,
-        100.0,
-        "lift and re-centre after this long stuck without progress (0: never)",
-    ),
-    ParamSpec::scalar(
-        "centring_force_n",
-        "N",
-        0.0,
-        0.0,
-        100.0,
-        "search: lateral feed-forward pushing away from the contact's centre of pressure (re-centre)",
-    ),
-    ParamSpec::scalar(
-        "centring_radius_m",
-        "m",
-        0.005,
-        1e-4,
-        0.1,
-        "search: centre-of-pressure offset at which the re-centring force saturates",
-    ),
-    ParamSpec::scalar(
-        "centring_filter_s",
-        "s",
-        0.1,
-        0.0,
-        10.0,
-        "search: time constant of the low-pass on F_ext for the centre of pressure (a rocking peg flips it)",
-    ),
-    ParamSpec::scalar("lift_m", "m", 0.002, 0.0, 0.05, "lift height for a re-centre"),
-    ParamSpec::scalar("lift_time_s", "s", 0.3, 0.01, 10.0, "duration of a lift"),
-    ParamSpec::scalar(
-        "lift_stiffness_n_m",
-        "N/m",
-        2000.0,
-        0.0,
-        1e5,
-        "stiffness along the axis while lifting",
-    ),
+    PUSH.spec(),
+    DEPTH.spec(),
+    SEARCH_AMPLITUDE.spec(),
+    SEARCH_FREQUENCY.spec(),
+    SEARCH_PHASE.spec(),
+    SEARCH_STIFFNESS.spec(),
+    INSERT_STIFFNESS.spec(),
+    impedance::DAMPING_RATIO.spec(),
+    AXIAL_DAMPING.spec(),
+    CENTRE.spec(),
+    state::MODE.spec(),
+    state::ENGAGE_DEPTH.spec(),
+    state::ENGAGE_SPEED.spec(),
+    state::CONTACT_FORCE.spec(),
+    STUCK_TIME.spec(),
+    CENTRING_FORCE.spec(),
+    CENTRING_RADIUS.spec(),
+    CENTRING_FILTER.spec(),
+    LIFT.spec(),
+    LIFT_TIME.spec(),
+    LIFT_STIFFNESS.spec(),
 ];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -174,7 +159,7 @@ pub struct ExpertInsert {
     zeta: f64,
     axial_d: f64,
     centre: bool,
-    mode: i64,
+    mode: SearchMode,
     stuck_time: f64,
     lift: f64,
     lift_time: f64,
@@ -193,38 +178,36 @@ pub struct ExpertInsert {
     current: Phase,
 }
 
+/// The primitive's name in trees.
+pub const NAME: &str = "expert_insert";
+
 pub(crate) fn factory() -> SkillFactory {
     SkillFactory::new(
-        "expert_insert",
+        NAME,
         "search (oscillating feed-forward wrench) while stuck on the lip, push straight in once the peg slides in; force-based state detection (reference phases p2 + p3)",
         PARAMS,
         |p: &Params| {
             Ok(Box::new(ExpertInsert {
-                push: p.scalar("push_n"),
-                depth: p.scalar("depth_m"),
-                amplitude: p.vector::<6>("search_amplitude"),
-                frequency: p.vector::<6>("search_frequency_hz"),
-                phase: p.vector::<6>("search_phase_rad"),
-                search_k: p.vector::<6>("search_stiffness"),
-                insert_k: p.vector::<6>("insert_stiffness"),
-                zeta: p.scalar("damping_ratio"),
-                axial_d: p.scalar("axial_damping_n_s_m"),
-                centre: p.flag("centre"),
-                mode: p.integer("mode"),
-                stuck_time: p.scalar("stuck_time_s"),
-                lift: p.scalar("lift_m"),
-                lift_time: p.scalar("lift_time_s"),
-                lift_k: p.scalar("lift_stiffness_n_m"),
-                centring: p.scalar("centring_force_n"),
-                centring_r: p.scalar("centring_radius_m"),
-                centring_tau: p.scalar("centring_filter_s"),
+                push: p.get(PUSH),
+                depth: p.get(DEPTH),
+                amplitude: p.get(SEARCH_AMPLITUDE),
+                frequency: p.get(SEARCH_FREQUENCY),
+                phase: p.get(SEARCH_PHASE),
+                search_k: p.get(SEARCH_STIFFNESS),
+                insert_k: p.get(INSERT_STIFFNESS),
+                zeta: p.get(impedance::DAMPING_RATIO),
+                axial_d: p.get(AXIAL_DAMPING),
+                centre: p.get(CENTRE),
+                mode: p.get(state::MODE),
+                stuck_time: p.get(STUCK_TIME),
+                lift: p.get(LIFT),
+                lift_time: p.get(LIFT_TIME),
+                lift_k: p.get(LIFT_STIFFNESS),
+                centring: p.get(CENTRING_FORCE),
+                centring_r: p.get(CENTRING_RADIUS),
+                centring_tau: p.get(CENTRING_FILTER),
                 wrench_lp: [0.0; 6],
-                detector: StateDetector::new(DetectorConfig {
-                    engage_depth_m: p.scalar("engage_depth_m"),
-                    engage_speed_m_s: p.scalar("engage_speed_m_s"),
-                    contact_force_n: p.scalar("contact_force_n"),
-                    filter_s: 0.02,
-                }),
+                detector: StateDetector::new(DetectorConfig::read(p)),
                 anchor: Pose::identity(),
                 started_s: 0.0,
                 search_clock: 0.0,
@@ -316,7 +299,7 @@ impl Primitive for ExpertInsert {
                 self.progress_depth = ctx.depth_m;
                 Phase::Search
             }
-            _ if self.mode == 0 => Phase::Search,
+            _ if self.mode == SearchMode::Blind => Phase::Search,
             _ if state == InsertState::Sliding => Phase::Insert,
             _ if self.stuck_time > 0.0 && ctx.time_s - self.progress_s > self.stuck_time => {
                 self.lift_started_s = ctx.time_s;

@@ -8,9 +8,10 @@
 
 mod approach;
 mod contact;
-mod corner_insert;
-mod expert_insert;
+pub mod corner_insert;
+pub mod expert_insert;
 mod factory;
+pub mod impedance;
 mod motion;
 mod policy_insert;
 mod push_insert;

@@ -2,10 +2,9 @@
 
 use tacdiff_core::command::{Command, FeedForward};
 use tacdiff_core::nalgebra::{Translation3, UnitQuaternion, Vector3};
-use tacdiff_core::params::Params;
 use tacdiff_core::spatial::{Pose, Twist, Wrench, damping_for, diagonal6};
 
-/// Sets K and D (D = 2 zeta sqrt(K)) from a parameter table's `stiffness` and `damping_ratio`.
+/// Sets K and D (D = 2 zeta sqrt(K)) from a stiffness and a damping ratio ([`crate::impedance`]).
 pub fn set_impedance(cmd: &mut Command, stiffness: &[f64; 6], damping_ratio: f64) {
     cmd.stiffness = diagonal6(stiffness);
     cmd.damping = damping_for(&cmd.stiffness, damping_ratio);
@@ -21,11 +20,6 @@ pub fn floor_damping(cmd: &mut Command, translational: f64, rotational: f64) {
             cmd.damping[(i, i)] = floor;
         }
     }
-}
-
-/// Stiffness and damping ratio from the standard parameter names.
-pub fn impedance(p: &Params) -> ([f64; 6], f64) {
-    (p.vector::<6>("stiffness"), p.scalar("damping_ratio"))
 }
 
 /// The pose `offset` [m] from the hole frame's origin, expressed in the hole frame, with the

@@ -2,41 +2,29 @@
 //! through its filter (the paper's Figure 1). x_d is the hole pose at the goal depth.
 
 use crate::factory::SkillFactory;
-use crate::motion::{floor_damping, impedance, in_hole, set_impedance, still};
+use crate::impedance::{self, DampingFloor, Impedance};
+use crate::motion::{floor_damping, in_hole, set_impedance, still};
 use tacdiff_core::command::{Command, FeedForward};
 use tacdiff_core::nalgebra::Vector3;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamDefault, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::Wrench;
 
+const DEPTH: Param<f64> =
+    Param::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth; also the set-point depth");
+const STIFFNESS: Param<[f64; 6]> = impedance::STIFFNESS
+    .with_default(ParamDefault::Vector(&[500.0, 500.0, 0.0, 800.0, 800.0, 800.0]))
+    .with_doc("Cartesian stiffness K around the hole pose");
+const MIN_DAMPING: Param<f64> = impedance::MIN_DAMPING
+    .with_doc("translational damping floor where K is (near) zero (a compliant axis still needs damping)");
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth; also the set-point depth"),
-    ParamSpec::vector(
-        "stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 0.0, 800.0, 800.0, 800.0],
-        0.0,
-        1e5,
-        "Cartesian stiffness K around the hole pose",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
-    ParamSpec::scalar(
-        "min_damping",
-        "N s/m",
-        0.0,
-        0.0,
-        1e4,
-        "translational damping floor where K is (near) zero (a compliant axis still needs damping)",
-    ),
-    ParamSpec::scalar(
-        "min_rot_damping",
-        "Nm s/rad",
-        0.0,
-        0.0,
-        1e3,
-        "rotational damping floor where K is (near) zero",
-    ),
+    DEPTH.spec(),
+    STIFFNESS.spec(),
+    impedance::DAMPING_RATIO.spec(),
+    MIN_DAMPING.spec(),
+    impedance::MIN_ROT_DAMPING.spec(),
 ];
 
 /// The policy-insert primitive.
@@ -53,9 +41,10 @@ pub(crate) fn factory() -> SkillFactory {
         "insert with the feed-forward wrench from the task's policy, through its filter",
         PARAMS,
         |p: &Params| {
-            let (stiffness, zeta) = impedance(p);
-            let floors = [p.scalar("min_damping"), p.scalar("min_rot_damping")];
-            Ok(Box::new(PolicyInsert { depth: p.scalar("depth_m"), stiffness, zeta, floors }))
+            let Impedance { stiffness, damping_ratio: zeta } = Impedance::read(p);
+            let DampingFloor { translational, rotational } = DampingFloor::read(p);
+            let floors = [translational, rotational];
+            Ok(Box::new(PolicyInsert { depth: p.get(DEPTH), stiffness, zeta, floors }))
         },
     )
     .running_the_policy()

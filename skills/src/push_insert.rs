@@ -2,26 +2,23 @@
 //! (the reference skill's phase p3).
 
 use crate::factory::SkillFactory;
-use crate::motion::{impedance, set_impedance, still};
+use crate::impedance::{self, Impedance};
+use crate::motion::{set_impedance, still};
 use tacdiff_core::command::Command;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamDefault, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Wrench};
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("force_n", "N", 10.0, 0.0, 100.0, "feed-forward push along the TCP z axis"),
-    ParamSpec::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis"),
-    ParamSpec::vector(
-        "stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 0.0, 800.0, 800.0, 800.0],
-        0.0,
-        1e5,
-        "Cartesian stiffness K (zero along the axis: the push alone drives it)",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
-];
+const FORCE: Param<f64> =
+    Param::scalar("force_n", "N", 10.0, 0.0, 100.0, "feed-forward push along the TCP z axis");
+const DEPTH: Param<f64> =
+    Param::scalar("depth_m", "m", 0.02, 0.0, 1.0, "success at this depth along the nominal hole axis");
+const STIFFNESS: Param<[f64; 6]> = impedance::STIFFNESS
+    .with_default(ParamDefault::Vector(&[500.0, 500.0, 0.0, 800.0, 800.0, 800.0]))
+    .with_doc("Cartesian stiffness K (zero along the axis: the push alone drives it)");
+
+const PARAMS: &[ParamSpec] = &[FORCE.spec(), DEPTH.spec(), STIFFNESS.spec(), impedance::DAMPING_RATIO.spec()];
 
 /// The push-insert primitive.
 pub struct PushInsert {
@@ -38,10 +35,10 @@ pub(crate) fn factory() -> SkillFactory {
         "push along the hole axis until the depth is reached (reference phase p3)",
         PARAMS,
         |p: &Params| {
-            let (stiffness, zeta) = impedance(p);
+            let Impedance { stiffness, damping_ratio: zeta } = Impedance::read(p);
             Ok(Box::new(PushInsert {
-                force: p.scalar("force_n"),
-                depth: p.scalar("depth_m"),
+                force: p.get(FORCE),
+                depth: p.get(DEPTH),
                 stiffness,
                 zeta,
                 anchor: Pose::identity(),

@@ -3,6 +3,70 @@
 //! hole, resting (stuck) on the lip, or free (no contact). Shared by the `expert_insert`
 //! primitive and the `expert` policy backend; allocation-free.
 
+use tacdiff_core::params::{Choice, Param, ParamSpec, Params};
+
+/// Default of [`ENGAGE_DEPTH`] [m].
+const ENGAGE_DEPTH_M: f64 = 0.001;
+/// Default of [`ENGAGE_SPEED`] [m/s].
+const ENGAGE_SPEED_M_S: f64 = 0.004;
+/// Default of [`CONTACT_FORCE`] [N].
+const CONTACT_FORCE_N: f64 = 3.0;
+/// Time constant of the detector's low-pass [s] (not a parameter).
+const FILTER_S: f64 = 0.02;
+
+/// Depth beyond which the peg is inside the hole.
+pub const ENGAGE_DEPTH: Param<f64> = Param::scalar(
+    "engage_depth_m",
+    "m",
+    ENGAGE_DEPTH_M,
+    0.0,
+    0.1,
+    "state detection: deeper than this the peg is in the hole (push straight in)",
+);
+/// Speed into the hole that counts as sliding in.
+pub const ENGAGE_SPEED: Param<f64> = Param::scalar(
+    "engage_speed_m_s",
+    "m/s",
+    ENGAGE_SPEED_M_S,
+    0.0,
+    1.0,
+    "state detection: moving into the hole faster than this counts as sliding in",
+);
+/// Axial contact force above which the peg touches.
+pub const CONTACT_FORCE: Param<f64> = Param::scalar(
+    "contact_force_n",
+    "N",
+    CONTACT_FORCE_N,
+    0.0,
+    100.0,
+    "state detection: axial contact force above which the peg touches (F_ext_contact)",
+);
+/// The detector's parameters, in this order.
+pub const SPECS: &[ParamSpec] = &[ENGAGE_DEPTH.spec(), ENGAGE_SPEED.spec(), CONTACT_FORCE.spec()];
+
+/// Whether a search consults the detector (the reference skill's `mode`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchMode {
+    /// `blind`: search all the time, no state detection (the released script's mode 0).
+    Blind,
+    /// `detect`: search while stuck, push straight in once sliding (the reference's mode 1).
+    Detect,
+}
+
+impl Choice for SearchMode {
+    const NAMES: &'static [&'static str] = &["blind", "detect"];
+    fn from_index(index: usize) -> Option<Self> {
+        [Self::Blind, Self::Detect].get(index).copied()
+    }
+}
+
+/// The search mode.
+pub const MODE: Param<SearchMode> = Param::choice(
+    "mode",
+    "detect",
+    "blind: search all the time (no state detection, the released script's mode 0); detect: state detection (mode 1)",
+);
+
 /// What the detector believes the peg is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InsertState {
@@ -29,7 +93,24 @@ pub struct DetectorConfig {
 
 impl Default for DetectorConfig {
     fn default() -> Self {
-        Self { engage_depth_m: 0.001, engage_speed_m_s: 0.004, contact_force_n: 3.0, filter_s: 0.02 }
+        Self {
+            engage_depth_m: ENGAGE_DEPTH_M,
+            engage_speed_m_s: ENGAGE_SPEED_M_S,
+            contact_force_n: CONTACT_FORCE_N,
+            filter_s: FILTER_S,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// The thresholds from a component's parameters ([`SPECS`], possibly with other defaults).
+    pub fn read(p: &Params) -> Self {
+        Self {
+            engage_depth_m: p.get(ENGAGE_DEPTH),
+            engage_speed_m_s: p.get(ENGAGE_SPEED),
+            contact_force_n: p.get(CONTACT_FORCE),
+            filter_s: FILTER_S,
+        }
     }
 }
 
@@ -124,5 +205,10 @@ mod tests {
         }
         assert!(d.force() > 3.0, "{}", d.force());
         assert_eq!(d.state(), InsertState::Stuck);
+    }
+
+    #[test]
+    fn the_group_defaults_are_the_config_defaults() {
+        assert_eq!(DetectorConfig::read(&Params::defaults(SPECS)), DetectorConfig::default());
     }
 }

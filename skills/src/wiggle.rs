@@ -2,67 +2,72 @@
 //! (the reference skill's phase p2, parameters search_a, search_f, search_phi, f_push).
 
 use crate::factory::SkillFactory;
-use crate::motion::{impedance, set_impedance, still};
+use crate::impedance::{self, Impedance};
+use crate::motion::{set_impedance, still};
 use std::f64::consts::{FRAC_PI_2, TAU};
 use tacdiff_core::command::Command;
 use tacdiff_core::nalgebra::{UnitQuaternion, Vector3};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamDefault, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::primitive::{Primitive, Status, TickContext};
 use tacdiff_core::spatial::{Pose, Wrench};
 
+const AMPLITUDE: Param<[f64; 6]> = Param::vector(
+    "amplitude",
+    "N, Nm",
+    &[5.0, 5.0, 0.0, 0.5, 0.5, 0.0],
+    0.0,
+    100.0,
+    "feed-forward oscillation amplitude per axis (TCP frame)",
+);
+const FREQUENCY: Param<[f64; 6]> = Param::vector(
+    "frequency_hz",
+    "Hz",
+    &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
+    0.0,
+    20.0,
+    "oscillation frequency per axis",
+);
+const PHASE: Param<[f64; 6]> = Param::vector(
+    "phase_rad",
+    "rad",
+    &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
+    -7.0,
+    7.0,
+    "oscillation phase per axis",
+);
+const ROTATION_AMPLITUDE: Param<[f64; 3]> = Param::vector(
+    "rotation_amplitude_rad",
+    "rad",
+    &[0.0, 0.0, 0.0],
+    0.0,
+    0.2,
+    "set-point rotation amplitude about the hole frame's x, y, z",
+);
+const ROTATION_FREQUENCY: Param<[f64; 3]> = Param::vector(
+    "rotation_frequency_hz",
+    "Hz",
+    &[0.0, 0.0, 0.0],
+    0.0,
+    20.0,
+    "set-point rotation frequency per axis",
+);
+const PUSH: Param<f64> = Param::scalar("push_n", "N", 5.0, 0.0, 100.0, "constant push along the TCP z axis");
+const DEPTH: Param<f64> =
+    Param::scalar("depth_m", "m", 0.0, 0.0, 1.0, "success at this depth (0: never, run until halted)");
+const STIFFNESS: Param<[f64; 6]> =
+    impedance::STIFFNESS.with_default(ParamDefault::Vector(&[500.0, 500.0, 0.0, 50.0, 50.0, 50.0]));
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::vector(
-        "amplitude",
-        "N, Nm",
-        &[5.0, 5.0, 0.0, 0.5, 0.5, 0.0],
-        0.0,
-        100.0,
-        "feed-forward oscillation amplitude per axis (TCP frame)",
-    ),
-    ParamSpec::vector(
-        "frequency_hz",
-        "Hz",
-        &[1.2, 1.2, 0.0, 1.2, 1.2, 0.0],
-        0.0,
-        20.0,
-        "oscillation frequency per axis",
-    ),
-    ParamSpec::vector(
-        "phase_rad",
-        "rad",
-        &[0.0, FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, 0.0],
-        -7.0,
-        7.0,
-        "oscillation phase per axis",
-    ),
-    ParamSpec::vector(
-        "rotation_amplitude_rad",
-        "rad",
-        &[0.0, 0.0, 0.0],
-        0.0,
-        0.2,
-        "set-point rotation amplitude about the hole frame's x, y, z",
-    ),
-    ParamSpec::vector(
-        "rotation_frequency_hz",
-        "Hz",
-        &[0.0, 0.0, 0.0],
-        0.0,
-        20.0,
-        "set-point rotation frequency per axis",
-    ),
-    ParamSpec::scalar("push_n", "N", 5.0, 0.0, 100.0, "constant push along the TCP z axis"),
-    ParamSpec::scalar("depth_m", "m", 0.0, 0.0, 1.0, "success at this depth (0: never, run until halted)"),
-    ParamSpec::vector(
-        "stiffness",
-        "N/m, Nm/rad",
-        &[500.0, 500.0, 0.0, 50.0, 50.0, 50.0],
-        0.0,
-        1e5,
-        "Cartesian stiffness K",
-    ),
-    ParamSpec::scalar("damping_ratio", "1", 1.0, 0.0, 5.0, "damping D = 2 zeta sqrt(K)"),
+    AMPLITUDE.spec(),
+    FREQUENCY.spec(),
+    PHASE.spec(),
+    ROTATION_AMPLITUDE.spec(),
+    ROTATION_FREQUENCY.spec(),
+    PUSH.spec(),
+    DEPTH.spec(),
+    STIFFNESS.spec(),
+    impedance::DAMPING_RATIO.spec(),
 ];
 
 /// The wiggle primitive.
@@ -86,15 +91,15 @@ pub(crate) fn factory() -> SkillFactory {
         "search by an oscillating feed-forward wrench and set-point rotation while pushing (reference phase p2)",
         PARAMS,
         |p: &Params| {
-            let (stiffness, zeta) = impedance(p);
+            let Impedance { stiffness, damping_ratio: zeta } = Impedance::read(p);
             Ok(Box::new(Wiggle {
-                amplitude: p.vector::<6>("amplitude"),
-                frequency: p.vector::<6>("frequency_hz"),
-                phase: p.vector::<6>("phase_rad"),
-                rot_amplitude: p.vector::<3>("rotation_amplitude_rad"),
-                rot_frequency: p.vector::<3>("rotation_frequency_hz"),
-                push: p.scalar("push_n"),
-                depth: p.scalar("depth_m"),
+                amplitude: p.get(AMPLITUDE),
+                frequency: p.get(FREQUENCY),
+                phase: p.get(PHASE),
+                rot_amplitude: p.get(ROTATION_AMPLITUDE),
+                rot_frequency: p.get(ROTATION_FREQUENCY),
+                push: p.get(PUSH),
+                depth: p.get(DEPTH),
                 stiffness,
                 zeta,
                 anchor: Pose::identity(),

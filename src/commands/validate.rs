@@ -62,7 +62,10 @@ fn check_model(task: &tacdiff_core::task::LoadedTask) -> Result<(), Diagnostics>
     if !["native", "onnx", "torch"].contains(&policy.backend.as_str()) {
         return Ok(());
     }
-    let model = params.text("model");
+    // The three backends declare `model` alike (a path); this reads it without their constants.
+    let Some(tacdiff_core::params::ParamValue::Text(model)) = params.value("model") else {
+        return Ok(());
+    };
     if model.is_empty() {
         return Ok(());
     }

@@ -1,7 +1,7 @@
 //! The driver's task-file parameters and what they resolve to.
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Choice, Param, ParamSpec, Params};
 
 /// The FER/Panda ready pose [rad] (also a valid FR3 pose).
 pub const READY_Q: [f64; 7] = [0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4];
@@ -19,166 +19,187 @@ const FORCE_LOWER: [f64; 6] = [20.0, 20.0, 20.0, 20.0, 20.0, 20.0];
 /// reflex would leave no margin, so the robot's reflex sits just under it.
 const FORCE_UPPER: [f64; 6] = [120.0, 120.0, 120.0, 30.0, 30.0, 30.0];
 
+const ADDRESS: Param<str> = Param::text(
+    "address",
+    Some(""),
+    "The robot's FCI address: host or host:port (port 1337 when absent); required",
+);
+const REALTIME: Param<Realtime> = Param::choice(
+    "realtime",
+    "enforce",
+    "enforce: the control thread must get SCHED_FIFO on a real-time kernel (libfranka's default); ignore: skip the checks (simulators)",
+);
+const RT_PRIORITY: Param<i64> = Param::integer(
+    "rt_priority",
+    0.0 as i64,
+    0.0,
+    99.0,
+    "SCHED_FIFO priority of the control thread (0: the highest, as libfranka sets it with realtime: enforce)",
+);
+const CPU: Param<i64> =
+    Param::integer("cpu", -1, -1.0, 1023.0, "Pin the control thread to this CPU (-1: no pinning)");
+const LIMIT_RATE: Param<bool> = Param::flag(
+    "limit_rate",
+    true,
+    "Limit the torque rate to the robot's 1000 Nm/s before sending (libfranka's limit_rate)",
+);
+const TORQUE_RATE: Param<f64> = Param::scalar(
+    "torque_rate_nm_s",
+    "Nm/s",
+    1000.0,
+    10.0,
+    1000.0,
+    "Torque-rate limit of the commands (the robot's own is 1000 Nm/s; lower leaves margin for a loaded simulator)",
+);
+const CUTOFF: Param<f64> = Param::scalar(
+    "cutoff_hz",
+    "Hz",
+    100.0,
+    1.0,
+    1000.0,
+    "First-order low-pass cut-off on the commanded torques (1000: off; libfranka's default is 100)",
+);
+const COLLISION_TORQUE_LOWER: Param<[f64; 7]> = Param::vector(
+    "collision_torque_lower_nm",
+    "Nm",
+    &TORQUE_LOWER,
+    0.0,
+    200.0,
+    "Joint torques above which the robot flags contact",
+);
+const COLLISION_TORQUE_UPPER: Param<[f64; 7]> = Param::vector(
+    "collision_torque_upper_nm",
+    "Nm",
+    &TORQUE_UPPER,
+    0.0,
+    200.0,
+    "Joint torques above which the robot's own reflex stops the motion",
+);
+const COLLISION_FORCE_LOWER: Param<[f64; 6]> = Param::vector(
+    "collision_force_lower",
+    "N, Nm",
+    &FORCE_LOWER,
+    0.0,
+    300.0,
+    "Cartesian forces [N x3] and torques [Nm x3] above which the robot flags contact",
+);
+const COLLISION_FORCE_UPPER: Param<[f64; 6]> = Param::vector(
+    "collision_force_upper",
+    "N, Nm",
+    &FORCE_UPPER,
+    0.0,
+    300.0,
+    "Cartesian forces [N x3] and torques [Nm x3] above which the robot's own reflex stops the motion",
+);
+const EE_XYZ: Param<[f64; 3]> = Param::vector(
+    "ee_xyz_m",
+    "m",
+    &[0.0, 0.0, 0.0],
+    -1.0,
+    1.0,
+    "End-effector frame (the TCP) relative to the nominal end effector set in Desk (NE_T_EE translation)",
+);
+const EE_RPY: Param<[f64; 3]> = Param::vector(
+    "ee_rpy_rad",
+    "rad",
+    &[0.0, 0.0, 0.0],
+    -std::f64::consts::PI,
+    std::f64::consts::PI,
+    "End-effector frame rotation relative to the nominal end effector (roll, pitch, yaw about fixed x, y, z)",
+);
+const LOAD_MASS: Param<f64> =
+    Param::scalar("load_mass_kg", "kg", 0.0, 0.0, 3.0, "Payload mass (0: no payload is set)");
+const LOAD_COM: Param<[f64; 3]> = Param::vector(
+    "load_com_m",
+    "m",
+    &[0.0, 0.0, 0.0],
+    -1.0,
+    1.0,
+    "Payload centre of mass in the flange frame",
+);
+const LOAD_INERTIA: Param<[f64; 3]> = Param::vector(
+    "load_inertia_kg_m2",
+    "kg m^2",
+    &[0.0, 0.0, 0.0],
+    0.0,
+    1.0,
+    "Payload principal inertia about its centre of mass (diagonal, flange axes)",
+);
+const MOVE_TO_START: Param<bool> = Param::flag(
+    "move_to_start",
+    false,
+    "Before each trial, move in joint space to start_q (a real robot cannot re-seed its hole: this is how trials start alike)",
+);
+const START_Q: Param<[f64; 7]> = Param::vector(
+    "start_q",
+    "rad",
+    &READY_Q,
+    -3.1,
+    3.8,
+    "Joint configuration each trial starts from when move_to_start is on",
+);
+const START_SPEED: Param<f64> =
+    Param::scalar("start_speed_rad_s", "rad/s", 0.3, 0.01, 1.0, "Peak joint speed of the move to start_q");
+const EXTERNAL_WRENCH: Param<WrenchSource> = Param::choice(
+    "external_wrench",
+    "robot",
+    "robot: the robot's estimate K_F_ext_hat_K; observer: this driver's momentum observer on the model and the commanded torques (for servers that publish none, such as franka-sim)",
+);
+const OBSERVER_GAIN: Param<f64> = Param::scalar(
+    "observer_gain",
+    "1/s",
+    50.0,
+    1.0,
+    500.0,
+    "The observer's gain K_O: its estimate follows the external torque with time constant 1 / K_O",
+);
+const NULLSPACE_DAMPING: Param<f64> = Param::scalar(
+    "nullspace_damping_nms_rad",
+    "Nms/rad",
+    0.0,
+    0.0,
+    10.0,
+    "Joint damping in the null space of the TCP Jacobian, added to the executor's torques: the self-motion of the 7-joint arm is otherwise undamped under a Cartesian law (a robot's joint friction damps it; franka-sim starts each torque motion with one)",
+);
+const COMMAND_DELAY_TICKS: Param<i64> = Param::integer(
+    "command_delay_ticks",
+    1,
+    0.0,
+    5.0,
+    "Control ticks between a state and the tick the robot applies the command answering it (1 on an FCI); the executor caps the Cartesian damping at what a loop with this delay can carry",
+);
+const MODEL: Param<ModelSource> = Param::choice(
+    "model",
+    "robot",
+    "Dynamic model: robot (the URDF the robot serves; an FER's built-in model on FCI v5) or fer (franka-rs's built-in FER/Panda model)",
+);
+
 /// The driver's parameters (task file: `driver: {plugin: franka, params: {...}}`).
 pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec::text(
-        "address",
-        Some(""),
-        "The robot's FCI address: host or host:port (port 1337 when absent); required",
-    ),
-    ParamSpec::text(
-        "realtime",
-        Some("enforce"),
-        "enforce: the control thread must get SCHED_FIFO on a real-time kernel (libfranka's default); ignore: skip the checks (simulators)",
-    ),
-    ParamSpec::integer(
-        "rt_priority",
-        0.0 as i64,
-        0.0,
-        99.0,
-        "SCHED_FIFO priority of the control thread (0: the highest, as libfranka sets it with realtime: enforce)",
-    ),
-    ParamSpec::integer("cpu", -1, -1.0, 1023.0, "Pin the control thread to this CPU (-1: no pinning)"),
-    ParamSpec::flag(
-        "limit_rate",
-        true,
-        "Limit the torque rate to the robot's 1000 Nm/s before sending (libfranka's limit_rate)",
-    ),
-    ParamSpec::scalar(
-        "torque_rate_nm_s",
-        "Nm/s",
-        1000.0,
-        10.0,
-        1000.0,
-        "Torque-rate limit of the commands (the robot's own is 1000 Nm/s; lower leaves margin for a loaded simulator)",
-    ),
-    ParamSpec::scalar(
-        "cutoff_hz",
-        "Hz",
-        100.0,
-        1.0,
-        1000.0,
-        "First-order low-pass cut-off on the commanded torques (1000: off; libfranka's default is 100)",
-    ),
-    ParamSpec::vector(
-        "collision_torque_lower_nm",
-        "Nm",
-        &TORQUE_LOWER,
-        0.0,
-        200.0,
-        "Joint torques above which the robot flags contact",
-    ),
-    ParamSpec::vector(
-        "collision_torque_upper_nm",
-        "Nm",
-        &TORQUE_UPPER,
-        0.0,
-        200.0,
-        "Joint torques above which the robot's own reflex stops the motion",
-    ),
-    ParamSpec::vector(
-        "collision_force_lower",
-        "N, Nm",
-        &FORCE_LOWER,
-        0.0,
-        300.0,
-        "Cartesian forces [N x3] and torques [Nm x3] above which the robot flags contact",
-    ),
-    ParamSpec::vector(
-        "collision_force_upper",
-        "N, Nm",
-        &FORCE_UPPER,
-        0.0,
-        300.0,
-        "Cartesian forces [N x3] and torques [Nm x3] above which the robot's own reflex stops the motion",
-    ),
-    ParamSpec::vector(
-        "ee_xyz_m",
-        "m",
-        &[0.0, 0.0, 0.0],
-        -1.0,
-        1.0,
-        "End-effector frame (the TCP) relative to the nominal end effector set in Desk (NE_T_EE translation)",
-    ),
-    ParamSpec::vector(
-        "ee_rpy_rad",
-        "rad",
-        &[0.0, 0.0, 0.0],
-        -std::f64::consts::PI,
-        std::f64::consts::PI,
-        "End-effector frame rotation relative to the nominal end effector (roll, pitch, yaw about fixed x, y, z)",
-    ),
-    ParamSpec::scalar("load_mass_kg", "kg", 0.0, 0.0, 3.0, "Payload mass (0: no payload is set)"),
-    ParamSpec::vector(
-        "load_com_m",
-        "m",
-        &[0.0, 0.0, 0.0],
-        -1.0,
-        1.0,
-        "Payload centre of mass in the flange frame",
-    ),
-    ParamSpec::vector(
-        "load_inertia_kg_m2",
-        "kg m^2",
-        &[0.0, 0.0, 0.0],
-        0.0,
-        1.0,
-        "Payload principal inertia about its centre of mass (diagonal, flange axes)",
-    ),
-    ParamSpec::flag(
-        "move_to_start",
-        false,
-        "Before each trial, move in joint space to start_q (a real robot cannot re-seed its hole: this is how trials start alike)",
-    ),
-    ParamSpec::vector(
-        "start_q",
-        "rad",
-        &READY_Q,
-        -3.1,
-        3.8,
-        "Joint configuration each trial starts from when move_to_start is on",
-    ),
-    ParamSpec::scalar(
-        "start_speed_rad_s",
-        "rad/s",
-        0.3,
-        0.01,
-        1.0,
-        "Peak joint speed of the move to start_q",
-    ),
-    ParamSpec::text(
-        "external_wrench",
-        Some("robot"),
-        "robot: the robot's estimate K_F_ext_hat_K; observer: this driver's momentum observer on the model and the commanded torques (for servers that publish none, such as franka-sim)",
-    ),
-    ParamSpec::scalar(
-        "observer_gain",
-        "1/s",
-        50.0,
-        1.0,
-        500.0,
-        "The observer's gain K_O: its estimate follows the external torque with time constant 1 / K_O",
-    ),
-    ParamSpec::scalar(
-        "nullspace_damping_nms_rad",
-        "Nms/rad",
-        0.0,
-        0.0,
-        10.0,
-        "Joint damping in the null space of the TCP Jacobian, added to the executor's torques: the self-motion of the 7-joint arm is otherwise undamped under a Cartesian law (a robot's joint friction damps it; franka-sim starts each torque motion with one)",
-    ),
-    ParamSpec::integer(
-        "command_delay_ticks",
-        1,
-        0.0,
-        5.0,
-        "Control ticks between a state and the tick the robot applies the command answering it (1 on an FCI); the executor caps the Cartesian damping at what a loop with this delay can carry",
-    ),
-    ParamSpec::text(
-        "model",
-        Some("robot"),
-        "Dynamic model: robot (the URDF the robot serves; an FER's built-in model on FCI v5) or fer (franka-rs's built-in FER/Panda model)",
-    ),
+    ADDRESS.spec(),
+    REALTIME.spec(),
+    RT_PRIORITY.spec(),
+    CPU.spec(),
+    LIMIT_RATE.spec(),
+    TORQUE_RATE.spec(),
+    CUTOFF.spec(),
+    COLLISION_TORQUE_LOWER.spec(),
+    COLLISION_TORQUE_UPPER.spec(),
+    COLLISION_FORCE_LOWER.spec(),
+    COLLISION_FORCE_UPPER.spec(),
+    EE_XYZ.spec(),
+    EE_RPY.spec(),
+    LOAD_MASS.spec(),
+    LOAD_COM.spec(),
+    LOAD_INERTIA.spec(),
+    MOVE_TO_START.spec(),
+    START_Q.spec(),
+    START_SPEED.spec(),
+    EXTERNAL_WRENCH.spec(),
+    OBSERVER_GAIN.spec(),
+    NULLSPACE_DAMPING.spec(),
+    COMMAND_DELAY_TICKS.spec(),
+    MODEL.spec(),
 ];
 
 /// Whether real-time scheduling is required.
@@ -190,6 +211,29 @@ pub enum Realtime {
     Ignore,
 }
 
+impl Choice for Realtime {
+    const NAMES: &'static [&'static str] = &["enforce", "ignore"];
+    fn from_index(index: usize) -> Option<Self> {
+        [Self::Enforce, Self::Ignore].get(index).copied()
+    }
+}
+
+/// Where the external wrench comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WrenchSource {
+    /// The robot's estimate K_F_ext_hat_K.
+    Robot,
+    /// This driver's momentum observer.
+    Observer,
+}
+
+impl Choice for WrenchSource {
+    const NAMES: &'static [&'static str] = &["robot", "observer"];
+    fn from_index(index: usize) -> Option<Self> {
+        [Self::Robot, Self::Observer].get(index).copied()
+    }
+}
+
 /// Where the dynamic model comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ModelSource {
@@ -197,6 +241,13 @@ pub enum ModelSource {
     Robot,
     /// franka-rs's built-in FER model.
     Fer,
+}
+
+impl Choice for ModelSource {
+    const NAMES: &'static [&'static str] = &["robot", "fer"];
+    fn from_index(index: usize) -> Option<Self> {
+        [Self::Robot, Self::Fer].get(index).copied()
+    }
 }
 
 /// The resolved settings.
@@ -255,7 +306,7 @@ impl FrankaConfig {
     pub fn from_params(params: &Params) -> Result<Self, String> {
         let mut p = params.clone();
         p.fill_defaults(PARAMS);
-        let address = p.text("address").trim().to_string();
+        let address = p.get(ADDRESS).trim().to_string();
         if address.is_empty() {
             return Err("address: the franka driver needs the robot's address (host or host:port), e.g. --set driver.params.address=172.16.0.2".into());
         }
@@ -264,46 +315,44 @@ impl FrankaConfig {
         {
             return Err(format!("address: `{address}` is not host or host:port with a port in 1..65535"));
         }
-        let realtime = match p.text("realtime") {
-            "enforce" => Realtime::Enforce,
-            "ignore" => Realtime::Ignore,
-            other => return Err(format!("realtime: `{other}` is neither enforce nor ignore")),
+        let realtime = p.get(REALTIME);
+        let model = p.get(MODEL);
+        let observer_gain = match p.get(EXTERNAL_WRENCH) {
+            WrenchSource::Robot => None,
+            WrenchSource::Observer => Some(p.get(OBSERVER_GAIN)),
         };
-        let model = match p.text("model") {
-            "robot" => ModelSource::Robot,
-            "fer" => ModelSource::Fer,
-            other => return Err(format!("model: `{other}` is neither robot nor fer")),
-        };
-        let observer_gain = match p.text("external_wrench") {
-            "robot" => None,
-            "observer" => Some(p.scalar("observer_gain")),
-            other => return Err(format!("external_wrench: `{other}` is neither robot nor observer")),
-        };
-        let cpu = p.integer("cpu");
+        // `p` is a copy, so a value of the wrong type (one that skipped the load check) is
+        // reported here, by name, rather than by the framework.
+        if let Some(name) = p.take_undeclared_reads().into_iter().next() {
+            let expected =
+                PARAMS.iter().find(|s| s.name == name).map_or("declared".into(), |s| s.type_name());
+            return Err(format!("{name}: expected {expected}"));
+        }
+        let cpu = p.get(CPU);
         let config = Self {
             address,
             realtime,
-            rt_priority: p.integer("rt_priority") as i32,
+            rt_priority: p.get(RT_PRIORITY) as i32,
             cpu: usize::try_from(cpu).ok(),
-            limit_rate: p.flag("limit_rate"),
-            torque_rate_nm_s: p.scalar("torque_rate_nm_s"),
-            cutoff_hz: p.scalar("cutoff_hz"),
-            torque_lower: p.vector("collision_torque_lower_nm"),
-            torque_upper: p.vector("collision_torque_upper_nm"),
-            force_lower: p.vector("collision_force_lower"),
-            force_upper: p.vector("collision_force_upper"),
-            ee_xyz_m: p.vector("ee_xyz_m"),
-            ee_rpy_rad: p.vector("ee_rpy_rad"),
-            load_mass_kg: p.scalar("load_mass_kg"),
-            load_com_m: p.vector("load_com_m"),
-            load_inertia: p.vector("load_inertia_kg_m2"),
-            move_to_start: p.flag("move_to_start"),
-            start_q: p.vector("start_q"),
-            start_speed_rad_s: p.scalar("start_speed_rad_s"),
+            limit_rate: p.get(LIMIT_RATE),
+            torque_rate_nm_s: p.get(TORQUE_RATE),
+            cutoff_hz: p.get(CUTOFF),
+            torque_lower: p.get(COLLISION_TORQUE_LOWER),
+            torque_upper: p.get(COLLISION_TORQUE_UPPER),
+            force_lower: p.get(COLLISION_FORCE_LOWER),
+            force_upper: p.get(COLLISION_FORCE_UPPER),
+            ee_xyz_m: p.get(EE_XYZ),
+            ee_rpy_rad: p.get(EE_RPY),
+            load_mass_kg: p.get(LOAD_MASS),
+            load_com_m: p.get(LOAD_COM),
+            load_inertia: p.get(LOAD_INERTIA),
+            move_to_start: p.get(MOVE_TO_START),
+            start_q: p.get(START_Q),
+            start_speed_rad_s: p.get(START_SPEED),
             model,
             observer_gain,
-            command_delay_ticks: p.integer("command_delay_ticks").clamp(0, 5) as u32,
-            nullspace_damping: p.scalar("nullspace_damping_nms_rad"),
+            command_delay_ticks: p.get(COMMAND_DELAY_TICKS).clamp(0, 5) as u32,
+            nullspace_damping: p.get(NULLSPACE_DAMPING),
         };
         for i in 0..7 {
             if config.torque_lower[i] > config.torque_upper[i] {

@@ -13,124 +13,140 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use tacdiff_core::driver::{DriverError, DriverInfo, RobotDriver, TrialSetup};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::spatial::{JOINTS, Jacobian, JointMatrix, JointVector, Pose, Wrench, pose_error};
 
 /// Control period [s].
 pub const PERIOD_S: f64 = 0.001;
 
+/// The object YAML when the task names none.
+pub(crate) const OBJECT_FILE: Param<str> = Param::text(
+    "object_file",
+    Some(""),
+    "Object YAML (trees/objects/*.yaml); used when the task names no object",
+);
+const HOLE_OFFSET_XY: Param<f64> = Param::scalar(
+    "hole_offset_xy_m",
+    "m",
+    0.002,
+    0.0,
+    0.05,
+    "Per-trial hole perturbation: uniform in +-this along the hole's x and y",
+);
+const HOLE_YAW: Param<f64> = Param::scalar(
+    "hole_yaw_rad",
+    "rad",
+    PI / 90.0,
+    0.0,
+    0.785,
+    "Per-trial hole perturbation: uniform rotation in +-this about the hole axis",
+);
+const START_HEIGHT: Param<f64> = Param::scalar(
+    "start_height_m",
+    "m",
+    0.02,
+    0.0,
+    0.3,
+    "Start pose: TCP this far above the nominal hole entry, pointing into it",
+);
+const START_OFFSET_XY: Param<f64> = Param::scalar(
+    "start_offset_xy_m",
+    "m",
+    0.0,
+    0.0,
+    0.05,
+    "Start pose: seeded uniform offset in +-this along the hole's x and y",
+);
+const START_YAW: Param<f64> = Param::scalar(
+    "start_yaw_rad",
+    "rad",
+    0.0,
+    0.0,
+    0.785,
+    "Start pose: seeded uniform rotation in +-this about the hole axis",
+);
+const FT_NOISE_FORCE: Param<f64> = Param::scalar(
+    "ft_noise_force_n",
+    "N",
+    0.0,
+    0.0,
+    100.0,
+    "F/T sensor: Gaussian noise std on each force component",
+);
+const FT_NOISE_TORQUE: Param<f64> = Param::scalar(
+    "ft_noise_torque_nm",
+    "Nm",
+    0.0,
+    0.0,
+    10.0,
+    "F/T sensor: Gaussian noise std on each torque component",
+);
+const FT_DRIFT_FORCE: Param<f64> = Param::scalar(
+    "ft_drift_force_n_per_sqrt_s",
+    "N/sqrt(s)",
+    0.0,
+    0.0,
+    100.0,
+    "F/T sensor: bias random walk on each force component (std after 1 s); starts at 0 each trial",
+);
+const FT_DRIFT_TORQUE: Param<f64> = Param::scalar(
+    "ft_drift_torque_nm_per_sqrt_s",
+    "Nm/sqrt(s)",
+    0.0,
+    0.0,
+    10.0,
+    "F/T sensor: bias random walk on each torque component (std after 1 s); starts at 0 each trial",
+);
+const FT_LOWPASS: Param<f64> = Param::scalar(
+    "ft_lowpass_hz",
+    "Hz",
+    0.0,
+    0.0,
+    500.0,
+    "F/T sensor: first-order low-pass cut-off on the contact wrench (0: off, the raw per-tick mean)",
+);
+const PEG_CHAMFER: Param<f64> = Param::scalar(
+    "peg_chamfer_m",
+    "m",
+    0.0,
+    0.0,
+    0.01,
+    "Edge break: 45-degree chamfer leg on the peg's tip edges (0: the object file's peg_chamfer_m, sharp by default)",
+);
+const HOLE_CHAMFER: Param<f64> = Param::scalar(
+    "hole_chamfer_m",
+    "m",
+    0.0,
+    0.0,
+    0.01,
+    "Edge break: 45-degree chamfer leg on the hole's entry edge (0: the object file's hole_chamfer_m, sharp by default)",
+);
+const JOINT_COULOMB_FRICTION: Param<f64> = Param::scalar(
+    "joint_coulomb_friction",
+    "1",
+    0.0,
+    0.0,
+    2.0,
+    "Scale on the Panda's Coulomb joint friction identified by Gaz et al. 2019 (0.15-0.36 Nm), as MuJoCo frictionloss (0: none, 1: as identified)",
+);
+
 /// The driver's parameters (task file: `driver: {plugin: mujoco, ...}`).
 pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec::text(
-        "object_file",
-        Some(""),
-        "Object YAML (trees/objects/*.yaml); used when the task names no object",
-    ),
-    ParamSpec::scalar(
-        "hole_offset_xy_m",
-        "m",
-        0.002,
-        0.0,
-        0.05,
-        "Per-trial hole perturbation: uniform in +-this along the hole's x and y",
-    ),
-    ParamSpec::scalar(
-        "hole_yaw_rad",
-        "rad",
-        PI / 90.0,
-        0.0,
-        0.785,
-        "Per-trial hole perturbation: uniform rotation in +-this about the hole axis",
-    ),
-    ParamSpec::scalar(
-        "start_height_m",
-        "m",
-        0.02,
-        0.0,
-        0.3,
-        "Start pose: TCP this far above the nominal hole entry, pointing into it",
-    ),
-    ParamSpec::scalar(
-        "start_offset_xy_m",
-        "m",
-        0.0,
-        0.0,
-        0.05,
-        "Start pose: seeded uniform offset in +-this along the hole's x and y",
-    ),
-    ParamSpec::scalar(
-        "start_yaw_rad",
-        "rad",
-        0.0,
-        0.0,
-        0.785,
-        "Start pose: seeded uniform rotation in +-this about the hole axis",
-    ),
-    ParamSpec::scalar(
-        "ft_noise_force_n",
-        "N",
-        0.0,
-        0.0,
-        100.0,
-        "F/T sensor: Gaussian noise std on each force component",
-    ),
-    ParamSpec::scalar(
-        "ft_noise_torque_nm",
-        "Nm",
-        0.0,
-        0.0,
-        10.0,
-        "F/T sensor: Gaussian noise std on each torque component",
-    ),
-    ParamSpec::scalar(
-        "ft_drift_force_n_per_sqrt_s",
-        "N/sqrt(s)",
-        0.0,
-        0.0,
-        100.0,
-        "F/T sensor: bias random walk on each force component (std after 1 s); starts at 0 each trial",
-    ),
-    ParamSpec::scalar(
-        "ft_drift_torque_nm_per_sqrt_s",
-        "Nm/sqrt(s)",
-        0.0,
-        0.0,
-        10.0,
-        "F/T sensor: bias random walk on each torque component (std after 1 s); starts at 0 each trial",
-    ),
-    ParamSpec::scalar(
-        "ft_lowpass_hz",
-        "Hz",
-        0.0,
-        0.0,
-        500.0,
-        "F/T sensor: first-order low-pass cut-off on the contact wrench (0: off, the raw per-tick mean)",
-    ),
-    ParamSpec::scalar(
-        "peg_chamfer_m",
-        "m",
-        0.0,
-        0.0,
-        0.01,
-        "Edge break: 45-degree chamfer leg on the peg's tip edges (0: the object file's peg_chamfer_m, sharp by default)",
-    ),
-    ParamSpec::scalar(
-        "hole_chamfer_m",
-        "m",
-        0.0,
-        0.0,
-        0.01,
-        "Edge break: 45-degree chamfer leg on the hole's entry edge (0: the object file's hole_chamfer_m, sharp by default)",
-    ),
-    ParamSpec::scalar(
-        "joint_coulomb_friction",
-        "1",
-        0.0,
-        0.0,
-        2.0,
-        "Scale on the Panda's Coulomb joint friction identified by Gaz et al. 2019 (0.15-0.36 Nm), as MuJoCo frictionloss (0: none, 1: as identified)",
-    ),
+    OBJECT_FILE.spec(),
+    HOLE_OFFSET_XY.spec(),
+    HOLE_YAW.spec(),
+    START_HEIGHT.spec(),
+    START_OFFSET_XY.spec(),
+    START_YAW.spec(),
+    FT_NOISE_FORCE.spec(),
+    FT_NOISE_TORQUE.spec(),
+    FT_DRIFT_FORCE.spec(),
+    FT_DRIFT_TORQUE.spec(),
+    FT_LOWPASS.spec(),
+    PEG_CHAMFER.spec(),
+    HOLE_CHAMFER.spec(),
+    JOINT_COULOMB_FRICTION.spec(),
 ];
 
 /// Driver settings (what [`PARAMS`] resolve to).
@@ -176,19 +192,19 @@ impl DriverConfig {
         let mut p = params.clone();
         p.fill_defaults(PARAMS);
         Self {
-            hole_offset_xy_m: p.scalar("hole_offset_xy_m"),
-            hole_yaw_rad: p.scalar("hole_yaw_rad"),
-            start_height_m: p.scalar("start_height_m"),
-            start_offset_xy_m: p.scalar("start_offset_xy_m"),
-            start_yaw_rad: p.scalar("start_yaw_rad"),
-            ft_noise_force_n: p.scalar("ft_noise_force_n"),
-            ft_noise_torque_nm: p.scalar("ft_noise_torque_nm"),
-            ft_drift_force: p.scalar("ft_drift_force_n_per_sqrt_s"),
-            ft_drift_torque: p.scalar("ft_drift_torque_nm_per_sqrt_s"),
-            ft_lowpass_hz: p.scalar("ft_lowpass_hz"),
-            peg_chamfer_m: p.scalar("peg_chamfer_m"),
-            hole_chamfer_m: p.scalar("hole_chamfer_m"),
-            joint_coulomb_friction: p.scalar("joint_coulomb_friction"),
+            hole_offset_xy_m: p.get(HOLE_OFFSET_XY),
+            hole_yaw_rad: p.get(HOLE_YAW),
+            start_height_m: p.get(START_HEIGHT),
+            start_offset_xy_m: p.get(START_OFFSET_XY),
+            start_yaw_rad: p.get(START_YAW),
+            ft_noise_force_n: p.get(FT_NOISE_FORCE),
+            ft_noise_torque_nm: p.get(FT_NOISE_TORQUE),
+            ft_drift_force: p.get(FT_DRIFT_FORCE),
+            ft_drift_torque: p.get(FT_DRIFT_TORQUE),
+            ft_lowpass_hz: p.get(FT_LOWPASS),
+            peg_chamfer_m: p.get(PEG_CHAMFER),
+            hole_chamfer_m: p.get(HOLE_CHAMFER),
+            joint_coulomb_friction: p.get(JOINT_COULOMB_FRICTION),
         }
     }
 

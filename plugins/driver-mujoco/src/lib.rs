@@ -70,7 +70,7 @@ fn object_path(params: &Params, context: &DriverContext) -> Result<PathBuf, Plug
     if let Some(p) = &context.object_file {
         return Ok(p.clone());
     }
-    let t = params.text("object_file");
+    let t = params.get(driver::OBJECT_FILE);
     if t.is_empty() {
         return Err(PluginError::Params(
             "the mujoco driver needs an object: name one in the task (object: trees/objects/cuboid.yaml) or set the driver's object_file".into(),

@@ -11,7 +11,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tacdiff_core::driver::{DriverContext, DriverError, DriverFactory, DriverInfo, RobotDriver, TrialSetup};
 use tacdiff_core::nalgebra::{Matrix3, Translation3, UnitQuaternion, Vector3};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::robot::{RobotModel, RobotState};
 use tacdiff_core::spatial::{Jacobian, JointMatrix, JointVector, Pose, Wrench};
@@ -54,14 +54,14 @@ impl PointMass {
                 simulated: true,
                 command_delay_ticks: 0,
             },
-            mass_kg: params.scalar("mass_kg"),
-            inertia: params.scalar("inertia_kg_m2"),
-            hole_half_width_m: 0.5 * params.scalar("hole_width_m"),
-            hole_depth_m: params.scalar("hole_depth_m"),
-            contact_stiffness: params.scalar("contact_stiffness_n_m"),
-            start_height_m: params.scalar("start_height_m"),
-            perturb_m: params.scalar("perturbation_m"),
-            offset: params.vector::<2>("hole_offset_m"),
+            mass_kg: params.get(MASS),
+            inertia: params.get(INERTIA),
+            hole_half_width_m: 0.5 * params.get(HOLE_WIDTH),
+            hole_depth_m: params.get(HOLE_DEPTH),
+            contact_stiffness: params.get(CONTACT_STIFFNESS),
+            start_height_m: params.get(START_HEIGHT),
+            perturb_m: params.get(PERTURBATION),
+            offset: params.get(HOLE_OFFSET),
             nominal_hole: hole,
             hole,
             position: Vector3::zeros(),
@@ -190,43 +190,53 @@ impl RobotDriver for PointMass {
     }
 }
 
+const MASS: Param<f64> = Param::scalar("mass_kg", "kg", 2.0, 0.01, 100.0, "mass of the body");
+const INERTIA: Param<f64> =
+    Param::scalar("inertia_kg_m2", "kg m^2", 0.02, 1e-5, 10.0, "rotational inertia about each axis");
+const HOLE_WIDTH: Param<f64> = Param::scalar("hole_width_m", "m", 0.01, 0.0, 1.0, "side of the square hole");
+const HOLE_DEPTH: Param<f64> = Param::scalar("hole_depth_m", "m", 0.05, 0.0, 1.0, "depth of the hole");
+const CONTACT_STIFFNESS: Param<f64> = Param::scalar(
+    "contact_stiffness_n_m",
+    "N/m",
+    20_000.0,
+    1.0,
+    1e7,
+    "stiffness of the table and hole bottom",
+);
+const START_HEIGHT: Param<f64> = Param::scalar(
+    "start_height_m",
+    "m",
+    0.05,
+    0.0,
+    1.0,
+    "start height of the tool point above the nominal hole",
+);
+const PERTURBATION: Param<f64> = Param::scalar(
+    "perturbation_m",
+    "m",
+    0.0,
+    0.0,
+    0.1,
+    "uniform +- shift of the true hole in x and y, per seed",
+);
+const HOLE_OFFSET: Param<[f64; 2]> = Param::vector(
+    "hole_offset_m",
+    "m",
+    &[0.0, 0.0],
+    -0.1,
+    0.1,
+    "fixed shift of the true hole (x, y, hole frame)",
+);
+
 const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar("mass_kg", "kg", 2.0, 0.01, 100.0, "mass of the body"),
-    ParamSpec::scalar("inertia_kg_m2", "kg m^2", 0.02, 1e-5, 10.0, "rotational inertia about each axis"),
-    ParamSpec::scalar("hole_width_m", "m", 0.01, 0.0, 1.0, "side of the square hole"),
-    ParamSpec::scalar("hole_depth_m", "m", 0.05, 0.0, 1.0, "depth of the hole"),
-    ParamSpec::scalar(
-        "contact_stiffness_n_m",
-        "N/m",
-        20_000.0,
-        1.0,
-        1e7,
-        "stiffness of the table and hole bottom",
-    ),
-    ParamSpec::scalar(
-        "start_height_m",
-        "m",
-        0.05,
-        0.0,
-        1.0,
-        "start height of the tool point above the nominal hole",
-    ),
-    ParamSpec::scalar(
-        "perturbation_m",
-        "m",
-        0.0,
-        0.0,
-        0.1,
-        "uniform +- shift of the true hole in x and y, per seed",
-    ),
-    ParamSpec::vector(
-        "hole_offset_m",
-        "m",
-        &[0.0, 0.0],
-        -0.1,
-        0.1,
-        "fixed shift of the true hole (x, y, hole frame)",
-    ),
+    MASS.spec(),
+    INERTIA.spec(),
+    HOLE_WIDTH.spec(),
+    HOLE_DEPTH.spec(),
+    CONTACT_STIFFNESS.spec(),
+    START_HEIGHT.spec(),
+    PERTURBATION.spec(),
+    HOLE_OFFSET.spec(),
 ];
 
 /// Factory registered as `point_mass`.

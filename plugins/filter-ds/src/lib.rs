@@ -9,7 +9,7 @@
 #![warn(missing_docs)]
 
 use tacdiff_core::filter::{Filter, FilterFactory};
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::spatial::Wrench;
 
@@ -47,18 +47,13 @@ impl Filter for DynamicSystemFilter {
     }
 }
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar(
-        "alpha",
-        "1",
-        0.9,
-        0.0,
-        2.0,
-        "gain alpha; the discrete filter is stable for 0 < alpha < 2",
-    )
-    .open_range(),
-    ParamSpec::scalar("beta", "1", 0.3, 0.0, 4.0, "stiffness beta towards the target, per tick").open_range(),
-];
+const ALPHA: Param<f64> =
+    Param::scalar("alpha", "1", 0.9, 0.0, 2.0, "gain alpha; the discrete filter is stable for 0 < alpha < 2")
+        .open_range();
+const BETA: Param<f64> =
+    Param::scalar("beta", "1", 0.3, 0.0, 4.0, "stiffness beta towards the target, per tick").open_range();
+
+const PARAMS: &[ParamSpec] = &[ALPHA.spec(), BETA.spec()];
 
 /// Factory registered as `ds`.
 #[derive(Debug, Default)]
@@ -75,7 +70,7 @@ impl FilterFactory for DynamicSystemFilterFactory {
         PARAMS
     }
     fn create(&self, params: &Params) -> Result<Box<dyn Filter>, PluginError> {
-        Ok(Box::new(DynamicSystemFilter::new(params.scalar("alpha"), params.scalar("beta"))))
+        Ok(Box::new(DynamicSystemFilter::new(params.get(ALPHA), params.get(BETA))))
     }
 }
 

@@ -8,19 +8,21 @@
 #![warn(missing_docs)]
 
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
 
-/// Parameters of the backend.
-pub const PARAMS: &[ParamSpec] = &[ParamSpec::vector(
+const WRENCH: Param<[f64; 6]> = Param::vector(
     "wrench",
     "N, Nm",
     &[0.0; 6],
     -1000.0,
     1000.0,
     "the feed-forward wrench [fx, fy, fz, tx, ty, tz] in the TCP frame, every call",
-)];
+);
+
+/// Parameters of the backend.
+pub const PARAMS: &[ParamSpec] = &[WRENCH.spec()];
 
 /// A policy returning the same wrench on every call.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,7 +60,7 @@ impl PolicyFactory for ConstantFactory {
         PARAMS
     }
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {
-        Ok(Box::new(ConstantPolicy::new(params.vector::<6>("wrench"))))
+        Ok(Box::new(ConstantPolicy::new(params.get(WRENCH))))
     }
 }
 

@@ -10,59 +10,48 @@
 //! per call; set it to the task's `policy.rate_hz`.
 
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
-use tacdiff_skills::state::{DetectorConfig, InsertState, StateDetector};
+use tacdiff_skills::state::{self, DetectorConfig, InsertState, SearchMode, StateDetector};
 use tacdiff_skills::{SEARCH_AMPLITUDE, SEARCH_FREQUENCY, SEARCH_PHASE, search_wrench};
+
+const RATE: Param<f64> = Param::scalar(
+    "rate_hz",
+    "Hz",
+    1000.0,
+    1.0,
+    10000.0,
+    "calls per second (the task's policy.rate_hz): the clock step",
+);
+const PUSH: Param<f64> = Param::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis (f_push)");
+const HOLE_AXIS: Param<[f64; 3]> = Param::vector(
+    "hole_axis",
+    "1",
+    &[0.0, 0.0, -1.0],
+    -1.0,
+    1.0,
+    "direction into the hole in the base frame (the twist's frame); default: a hole in a table",
+);
+const ENGAGE_DEPTH: Param<f64> =
+    state::ENGAGE_DEPTH.with_doc("estimated depth past the first contact that counts as in the hole");
+const ENGAGE_SPEED: Param<f64> =
+    state::ENGAGE_SPEED.with_doc("speed into the hole that counts as sliding in");
+const CONTACT_FORCE: Param<f64> =
+    state::CONTACT_FORCE.with_doc("axial contact force above which the peg touches");
 
 /// Parameters of the backend.
 pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec::scalar(
-        "rate_hz",
-        "Hz",
-        1000.0,
-        1.0,
-        10000.0,
-        "calls per second (the task's policy.rate_hz): the clock step",
-    ),
-    ParamSpec::scalar("push_n", "N", 10.0, 0.0, 100.0, "push along the TCP z axis (f_push)"),
-    SEARCH_AMPLITUDE,
-    SEARCH_FREQUENCY,
-    SEARCH_PHASE,
-    ParamSpec::vector(
-        "hole_axis",
-        "1",
-        &[0.0, 0.0, -1.0],
-        -1.0,
-        1.0,
-        "direction into the hole in the base frame (the twist's frame); default: a hole in a table",
-    ),
-    ParamSpec::scalar(
-        "engage_depth_m",
-        "m",
-        0.001,
-        0.0,
-        0.1,
-        "estimated depth past the first contact that counts as in the hole",
-    ),
-    ParamSpec::scalar(
-        "engage_speed_m_s",
-        "m/s",
-        0.004,
-        0.0,
-        1.0,
-        "speed into the hole that counts as sliding in",
-    ),
-    ParamSpec::scalar(
-        "contact_force_n",
-        "N",
-        3.0,
-        0.0,
-        100.0,
-        "axial contact force above which the peg touches",
-    ),
-    ParamSpec::integer("mode", 1, 0.0, 1.0, "0: search all the time; 1: state detection"),
+    RATE.spec(),
+    PUSH.spec(),
+    SEARCH_AMPLITUDE.spec(),
+    SEARCH_FREQUENCY.spec(),
+    SEARCH_PHASE.spec(),
+    HOLE_AXIS.spec(),
+    ENGAGE_DEPTH.spec(),
+    ENGAGE_SPEED.spec(),
+    CONTACT_FORCE.spec(),
+    state::MODE.with_doc("blind: search all the time; detect: state detection").spec(),
 ];
 
 /// The `expert` backend.
@@ -93,7 +82,7 @@ pub struct ExpertPolicy {
     frequency: [f64; 6],
     phase: [f64; 6],
     axis: [f64; 3],
-    mode: i64,
+    mode: SearchMode,
     detector: StateDetector,
     clock: f64,
     search_clock: f64,
@@ -107,27 +96,22 @@ impl ExpertPolicy {
     pub fn new(params: &Params) -> Self {
         let mut p = params.clone();
         p.fill_defaults(PARAMS);
-        let a = p.vector::<3>("hole_axis");
+        let a = p.get(HOLE_AXIS);
         let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt().max(1e-9);
         Self {
-            dt: 1.0 / p.scalar("rate_hz"),
-            push: p.scalar("push_n"),
-            amplitude: p.vector::<6>("search_amplitude"),
-            frequency: p.vector::<6>("search_frequency_hz"),
-            phase: p.vector::<6>("search_phase_rad"),
+            dt: 1.0 / p.get(RATE),
+            push: p.get(PUSH),
+            amplitude: p.get(SEARCH_AMPLITUDE),
+            frequency: p.get(SEARCH_FREQUENCY),
+            phase: p.get(SEARCH_PHASE),
             axis: [a[0] / n, a[1] / n, a[2] / n],
-            mode: p.integer("mode"),
-            detector: StateDetector::new(DetectorConfig {
-                engage_depth_m: p.scalar("engage_depth_m"),
-                engage_speed_m_s: p.scalar("engage_speed_m_s"),
-                contact_force_n: p.scalar("contact_force_n"),
-                filter_s: 0.02,
-            }),
+            mode: p.get(state::MODE),
+            detector: StateDetector::new(DetectorConfig::read(&p)),
             clock: 0.0,
             search_clock: 0.0,
             depth: 0.0,
             touched: false,
-            contact_n: p.scalar("contact_force_n"),
+            contact_n: p.get(state::CONTACT_FORCE),
         }
     }
 
@@ -165,7 +149,7 @@ impl Policy for ExpertPolicy {
         // Before the first contact the estimate has no origin: report it as just above.
         let depth = if self.touched { self.depth } else { -1.0 };
         let state = self.detector.update(pushback, speed, depth, self.dt);
-        let search = self.mode == 0 || state != InsertState::Sliding;
+        let search = self.mode == SearchMode::Blind || state != InsertState::Sliding;
         let mut w = [0.0; 6];
         if search {
             self.search_clock += self.dt;

@@ -24,7 +24,7 @@ use engine::Engine;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Choice, Param, ParamSpec, ParamValue, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
@@ -292,60 +292,68 @@ impl NativePolicy {
     }
 }
 
+impl Choice for Precision {
+    const NAMES: &'static [&'static str] = &["f32", "f16", "bf16", "int8"];
+    fn from_index(index: usize) -> Option<Self> {
+        Self::NAMES.get(index).and_then(|n| Self::parse(n))
+    }
+}
+
 /// Builds `native` policies.
 pub struct NativeFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller).",
-    ),
-    ParamSpec::integer(
-        "threads",
-        1,
-        1.0,
-        2.0,
-        "Threads per action: 1, or 2 (the rows of fc1..fc3 split across two cores; the second thread spins while actions come back to back).",
-    ),
-    ParamSpec::text(
-        "precision",
-        Some("f32"),
-        "Weights of fc1..fc3: f32 (matches the reference and ONNX Runtime to ~2e-6), f16 or bf16 (half the memory traffic, f32 accumulation; on the released DF3 ~6e-4 and ~2e-3 relative), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~2e-2 on the released DF3).",
-    ),
-    ParamSpec::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace)."),
-];
+const MODEL: Param<str> = Param::path(
+    "model",
+    None,
+    "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
+);
+const SEED: Param<i64> = Param::integer(
+    "seed",
+    0,
+    0.0,
+    9.007_199_254_740_992e15,
+    "Seed of the sampling noise (ChaCha8, Box-Muller).",
+);
+const THREADS: Param<i64> = Param::integer(
+    "threads",
+    1,
+    1.0,
+    2.0,
+    "Threads per action: 1, or 2 (the rows of fc1..fc3 split across two cores; the second thread spins while actions come back to back).",
+);
+const PRECISION: Param<Precision> = Param::choice(
+    "precision",
+    "f32",
+    "Weights of fc1..fc3: f32 (matches the reference and ONNX Runtime to ~2e-6), f16 or bf16 (half the memory traffic, f32 accumulation; on the released DF3 ~6e-4 and ~2e-3 relative), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~2e-2 on the released DF3).",
+);
+const TRACE: Param<bool> =
+    Param::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace).");
+
+const PARAMS: &[ParamSpec] = &[MODEL.spec(), SEED.spec(), THREADS.spec(), PRECISION.spec(), TRACE.spec()];
 
 impl NativeFactory {
     /// Builds a [`NativePolicy`] (the concrete type, for the trace and the benchmark).
     pub fn create_native(&self, params: &Params) -> Result<NativePolicy, NativeError> {
-        let path = params.text("model");
+        let path = params.get(MODEL);
         if path.is_empty() {
             return Err(NativeError::Option("`model` (a safetensors path) is required".into()));
         }
-        let prec = params.text("precision");
-        let precision = if prec.is_empty() {
-            Precision::F32
-        } else {
-            Precision::parse(prec)
-                .ok_or_else(|| NativeError::Option(format!("precision `{prec}` (f32, f16, bf16 or int8)")))?
-        };
-        let threads = match params.integer("threads") {
+        // A value that skipped the load check (a direct call) is refused with its text.
+        if let Some(ParamValue::Text(t)) = params.value(PRECISION.name())
+            && Precision::parse(t).is_none()
+        {
+            return Err(NativeError::Option(format!("precision `{t}` (f32, f16, bf16 or int8)")));
+        }
+        let precision = params.get(PRECISION);
+        let threads = match params.get(THREADS) {
             0 => 1,
             t @ 1..=2 => t as usize,
             t => return Err(NativeError::Option(format!("threads = {t} (1 or 2)"))),
         };
-        let seed = params.integer("seed");
+        let seed = params.get(SEED);
         let seed =
             u64::try_from(seed).map_err(|_| NativeError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let opts = NativeOptions { threads, precision, trace: params.flag("trace"), seed, isa: None };
+        let opts = NativeOptions { threads, precision, trace: params.get(TRACE), seed, isa: None };
         let m = Model::load(Path::new(path))?;
         let c = &m.config;
         let fed = c.layout_obs_dim();

@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
 use tacdiff_diffusion_model::export::sampler_graph;
@@ -364,49 +364,50 @@ impl Policy for OnnxPolicy {
 /// Builds `onnx` policies.
 pub struct OnnxFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "A safetensors model (config JSON beside it; its sampler is exported to ONNX in memory) or an .onnx graph with inputs `input` [1, 36] and optionally `noise` [1, L].",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller; same as the native backend).",
-    ),
-    ParamSpec::integer("threads", 1, 1.0, 64.0, "ONNX Runtime intra-op threads."),
-    ParamSpec::text(
-        "library",
-        Some(""),
-        "Path of libonnxruntime.so.1.31.1 (empty: ORT_DYLIB_PATH, else the project's .runtime/onnx environment).",
-    ),
-    ParamSpec::flag("no_optimise", false, "Disable ONNX Runtime's graph optimisations."),
-];
+const MODEL: Param<str> = Param::path(
+    "model",
+    None,
+    "A safetensors model (config JSON beside it; its sampler is exported to ONNX in memory) or an .onnx graph with inputs `input` [1, 36] and optionally `noise` [1, L].",
+);
+const SEED: Param<i64> = Param::integer(
+    "seed",
+    0,
+    0.0,
+    9.007_199_254_740_992e15,
+    "Seed of the sampling noise (ChaCha8, Box-Muller; same as the native backend).",
+);
+const THREADS: Param<i64> = Param::integer("threads", 1, 1.0, 64.0, "ONNX Runtime intra-op threads.");
+const LIBRARY: Param<str> = Param::text(
+    "library",
+    Some(""),
+    "Path of libonnxruntime.so.1.31.1 (empty: ORT_DYLIB_PATH, else the project's .runtime/onnx environment).",
+);
+const NO_OPTIMISE: Param<bool> =
+    Param::flag("no_optimise", false, "Disable ONNX Runtime's graph optimisations.");
+
+const PARAMS: &[ParamSpec] = &[MODEL.spec(), SEED.spec(), THREADS.spec(), LIBRARY.spec(), NO_OPTIMISE.spec()];
 
 impl OnnxFactory {
     /// Builds an [`OnnxPolicy`] (the concrete type).
     pub fn create_onnx(&self, params: &Params) -> Result<OnnxPolicy, OnnxError> {
-        let path = params.text("model");
+        let path = params.get(MODEL);
         if path.is_empty() {
             return Err(OnnxError::Option("`model` (a safetensors or .onnx path) is required".into()));
         }
-        let seed = params.integer("seed");
+        let seed = params.get(SEED);
         let seed =
             u64::try_from(seed).map_err(|_| OnnxError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let threads = match params.integer("threads") {
+        let threads = match params.get(THREADS) {
             0 => 1,
             t @ 1..=64 => t as usize,
             t => return Err(OnnxError::Option(format!("threads = {t} (1..=64)"))),
         };
-        let lib = params.text("library");
+        let lib = params.get(LIBRARY);
         let opts = OnnxOptions {
             seed,
             threads,
             library: (!lib.is_empty()).then(|| PathBuf::from(lib)),
-            optimise: !params.flag("no_optimise"),
+            optimise: !params.get(NO_OPTIMISE),
         };
         OnnxPolicy::load(Path::new(path), &opts)
     }

@@ -21,7 +21,7 @@ use codec::{ACTION_PACKET_LEN, END, OBS_TEXT_MAX, PacketError, decode_action, en
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::{Duration, Instant};
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
 use thiserror::Error;
@@ -317,27 +317,27 @@ impl Drop for RemotePolicy {
     }
 }
 
+const SEND_TO: Param<str> = Param::text(
+    "send_to",
+    Some("127.0.0.1:1501"),
+    "The inference server, host:port (the released code's server port is 1501): each control tick's 18 current values go there as text.",
+);
+const LISTEN_ON: Param<str> = Param::text(
+    "listen_on",
+    Some("0.0.0.0:2333"),
+    "Where actions come back, host:port (the released code's robot port is 2333; the server's --reply).",
+);
+const MAX_AGE: Param<f64> = Param::scalar(
+    "max_age_s",
+    "s",
+    0.1,
+    0.002,
+    10.0,
+    "Staleness limit: an action older than this, or none this long after the trial's first observation, ends the trial.",
+);
+
 /// Parameters of the `remote` backend.
-pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec::text(
-        "send_to",
-        Some("127.0.0.1:1501"),
-        "The inference server, host:port (the released code's server port is 1501): each control tick's 18 current values go there as text.",
-    ),
-    ParamSpec::text(
-        "listen_on",
-        Some("0.0.0.0:2333"),
-        "Where actions come back, host:port (the released code's robot port is 2333; the server's --reply).",
-    ),
-    ParamSpec::scalar(
-        "max_age_s",
-        "s",
-        0.1,
-        0.002,
-        10.0,
-        "Staleness limit: an action older than this, or none this long after the trial's first observation, ends the trial.",
-    ),
-];
+pub const PARAMS: &[ParamSpec] = &[SEND_TO.spec(), LISTEN_ON.spec(), MAX_AGE.spec()];
 
 /// The `remote` backend.
 #[derive(Clone, Copy, Debug, Default)]
@@ -354,15 +354,15 @@ impl PolicyFactory for RemoteFactory {
         PARAMS
     }
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {
-        let max_age_s = params.scalar("max_age_s");
+        let max_age_s = params.get(MAX_AGE);
         if !(max_age_s.is_finite() && max_age_s > 0.0) {
             return Err(PluginError::Params(format!(
                 "max_age_s = {max_age_s} (a positive number of seconds)"
             )));
         }
         let config = RemoteConfig {
-            send_to: resolve("send_to", params.text("send_to"))?,
-            listen_on: resolve("listen_on", params.text("listen_on"))?,
+            send_to: resolve("send_to", params.get(SEND_TO))?,
+            listen_on: resolve("listen_on", params.get(LISTEN_ON))?,
             max_age: Duration::from_secs_f64(max_age_s),
         };
         Ok(Box::new(RemotePolicy::new(config)?))

@@ -17,40 +17,42 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
 use tacdiff_recorder::{EpisodeFrames, read_episode, read_summary};
 
+const DATASET: Param<str> =
+    Param::path("dataset", None, "the LeRobot dataset folder (relative to the task file)");
+const EPISODE: Param<i64> = Param::integer(
+    "episode",
+    -1,
+    -1.0,
+    9.007_199_254_740_992e15,
+    "the episode to play; -1: the episode recorded from the trial's seed",
+);
+const ACTION: Param<str> = Param::text(
+    "action",
+    None,
+    "the column: equivalent (action.equivalent, a_eq) or feed_forward (action, the expert's F_ff)",
+);
+const FROM_PRIMITIVE: Param<str> = Param::text(
+    "from_primitive",
+    Some("corner_insert"),
+    "the first call plays the episode's first frame of this primitive (the expert's insertion)",
+);
+const RATE: Param<f64> = Param::scalar(
+    "rate_hz",
+    "Hz",
+    1000.0,
+    1.0,
+    10000.0,
+    "calls per second (the task's policy.rate_hz): a call advances fps / rate_hz frames",
+);
+
 /// Parameters of the backend.
-pub const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path("dataset", None, "the LeRobot dataset folder (relative to the task file)"),
-    ParamSpec::integer(
-        "episode",
-        -1,
-        -1.0,
-        9.007_199_254_740_992e15,
-        "the episode to play; -1: the episode recorded from the trial's seed",
-    ),
-    ParamSpec::text(
-        "action",
-        None,
-        "the column: equivalent (action.equivalent, a_eq) or feed_forward (action, the expert's F_ff)",
-    ),
-    ParamSpec::text(
-        "from_primitive",
-        Some("corner_insert"),
-        "the first call plays the episode's first frame of this primitive (the expert's insertion)",
-    ),
-    ParamSpec::scalar(
-        "rate_hz",
-        "Hz",
-        1000.0,
-        1.0,
-        10000.0,
-        "calls per second (the task's policy.rate_hz): a call advances fps / rate_hz frames",
-    ),
-];
+pub const PARAMS: &[ParamSpec] =
+    &[DATASET.spec(), EPISODE.spec(), ACTION.spec(), FROM_PRIMITIVE.spec(), RATE.spec()];
 
 /// Which column to play.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,12 +118,12 @@ impl ReplayPolicy {
     pub fn new(params: &Params) -> Result<Self, PluginError> {
         let mut p = params.clone();
         p.fill_defaults(PARAMS);
-        let dir = Path::new(p.text("dataset"));
+        let dir = Path::new(p.get(DATASET));
         if dir.as_os_str().is_empty() {
             return Err(PluginError::Failed("`dataset` (a dataset folder) is required".into()));
         }
-        let column = ActionColumn::parse(p.text("action"))?;
-        let from = p.text("from_primitive").to_string();
+        let column = ActionColumn::parse(p.get(ACTION))?;
+        let from = p.get(FROM_PRIMITIVE).to_string();
         let summary = read_summary(dir).map_err(|e| PluginError::Failed(e.to_string()))?;
         if column == ActionColumn::Equivalent && summary.equivalent.is_none() {
             return Err(PluginError::Failed(format!(
@@ -130,13 +132,13 @@ impl ReplayPolicy {
                 dir.display()
             )));
         }
-        let rate = p.scalar("rate_hz");
+        let rate = p.get(RATE);
         let step = summary.fps as f64 / rate;
         let read = |e: u64| -> Result<Track, PluginError> {
             let f = read_episode(dir, e).map_err(|e| PluginError::Failed(e.to_string()))?;
             track(&f, column, &from, dir)
         };
-        let episode = p.integer("episode");
+        let episode = p.get(EPISODE);
         let (mut by_seed, mut fixed) = (BTreeMap::new(), None);
         if episode >= 0 {
             fixed = Some(read(episode as u64)?);

@@ -6,7 +6,7 @@ use crate::net::{TorchNet, matrix};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
 use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
@@ -167,21 +167,22 @@ impl Policy for TorchPolicy {
 /// Builds `torch` policies.
 pub struct TorchFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller).",
-    ),
-    ParamSpec::integer("threads", 1, 1.0, 64.0, "libtorch intra-op threads (process-wide)."),
-];
+const MODEL: Param<str> = Param::path(
+    "model",
+    None,
+    "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
+);
+const SEED: Param<i64> = Param::integer(
+    "seed",
+    0,
+    0.0,
+    9.007_199_254_740_992e15,
+    "Seed of the sampling noise (ChaCha8, Box-Muller).",
+);
+const THREADS: Param<i64> =
+    Param::integer("threads", 1, 1.0, 64.0, "libtorch intra-op threads (process-wide).");
+
+const PARAMS: &[ParamSpec] = &[MODEL.spec(), SEED.spec(), THREADS.spec()];
 
 impl PolicyFactory for TorchFactory {
     fn name(&self) -> &str {
@@ -197,14 +198,14 @@ impl PolicyFactory for TorchFactory {
     }
 
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {
-        let path = params.text("model");
+        let path = params.get(MODEL);
         if path.is_empty() {
             return Err(TorchError::Option("`model` (a safetensors path) is required".into()).into());
         }
-        let seed = params.integer("seed");
+        let seed = params.get(SEED);
         let seed =
             u64::try_from(seed).map_err(|_| TorchError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let threads = params.integer("threads").max(1) as usize;
+        let threads = params.get(THREADS).max(1) as usize;
         Ok(Box::new(TorchPolicy::load(Path::new(path), seed, threads)?))
     }
 }

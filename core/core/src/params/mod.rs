@@ -212,8 +212,8 @@ pub enum ParamValue {
 
 /// A full set of parameters, defaults filled in, already checked against the specs.
 ///
-/// A getter asked for a name that is not there (a plugin reading a parameter it did not declare)
-/// returns a neutral value and records the name; the framework checks the record right after the
+/// A read ([`Params::get`]) of a constant that is not there (a plugin reading a parameter it did
+/// not declare, or one of another type) returns a neutral value and records the name; the framework checks the record right after the
 /// plugin is built ([`crate::plugin::create_checked`]) and refuses the plugin with the names.
 #[derive(Debug, Default, Serialize)]
 pub struct Params {
@@ -240,10 +240,6 @@ impl Params {
     }
 
     pub(crate) fn record_miss(&self, name: &str) {
-        self.miss(name);
-    }
-
-    fn miss(&self, name: &str) {
         if let Ok(mut m) = self.misses.lock()
             && !m.iter().any(|x| x == name)
         {
@@ -291,67 +287,6 @@ impl Params {
         self.values.iter()
     }
 
-    /// A scalar (integers convert). Panics never: a missing or mistyped value yields `NaN` and
-    /// is recorded (see [`Params`]).
-    pub fn scalar(&self, name: &str) -> f64 {
-        match self.values.get(name) {
-            Some(ParamValue::Scalar(x)) => *x,
-            Some(ParamValue::Integer(i)) => *i as f64,
-            _ => {
-                self.miss(name);
-                f64::NAN
-            }
-        }
-    }
-
-    /// A vector of exactly `N` values (missing entries are `NaN`, see [`Params::scalar`]).
-    pub fn vector<const N: usize>(&self, name: &str) -> [f64; N] {
-        let mut out = [f64::NAN; N];
-        match self.values.get(name) {
-            Some(ParamValue::Vector(v)) if v.len() == N => {
-                for (o, x) in out.iter_mut().zip(v) {
-                    *o = *x;
-                }
-            }
-            _ => self.miss(name),
-        }
-        out
-    }
-
-    /// An integer (0 when absent).
-    pub fn integer(&self, name: &str) -> i64 {
-        match self.values.get(name) {
-            Some(ParamValue::Integer(i)) => *i,
-            Some(ParamValue::Scalar(x)) => *x as i64,
-            _ => {
-                self.miss(name);
-                0
-            }
-        }
-    }
-
-    /// A boolean (false when absent).
-    pub fn flag(&self, name: &str) -> bool {
-        match self.values.get(name) {
-            Some(ParamValue::Bool(b)) => *b,
-            _ => {
-                self.miss(name);
-                false
-            }
-        }
-    }
-
-    /// A string (empty when absent).
-    pub fn text(&self, name: &str) -> &str {
-        match self.values.get(name) {
-            Some(ParamValue::Text(t)) => t,
-            _ => {
-                self.miss(name);
-                ""
-            }
-        }
-    }
-
     /// The parameters as a JSON object (what external plugins receive).
     pub fn to_json(&self) -> String {
         serde_json::to_string(&self.values).unwrap_or_else(|_| "{}".to_string())
@@ -370,11 +305,15 @@ mod undeclared_tests {
 
     #[test]
     fn a_plugin_reading_an_undeclared_parameter_is_refused_with_its_name() {
-        let specs = [ParamSpec::scalar("force_n", "N", 8.0, 0.0, 100.0, "push")];
-        let p = Params::defaults(&specs);
-        let ok = create_checked(&p, || Ok(p.scalar("force_n")));
+        const FORCE: Param<f64> = Param::scalar("force_n", "N", 8.0, 0.0, 100.0, "push");
+        // Declared elsewhere, not in this plugin's table.
+        const FORSE: Param<f64> = Param::scalar("forse_n", "N", 8.0, 0.0, 100.0, "push");
+        // The same name with another type.
+        const FORCE_3: Param<[f64; 3]> = Param::vector("force_n", "N", &[0.0; 3], 0.0, 100.0, "push");
+        let p = Params::defaults(&[FORCE.spec()]);
+        let ok = create_checked(&p, || Ok(p.get(FORCE)));
         assert_eq!(ok.ok(), Some(8.0));
-        let bad = create_checked(&p, || Ok(p.scalar("forse_n") + p.vector::<3>("force_n")[0]));
+        let bad = create_checked(&p, || Ok(p.get(FORSE) + p.get(FORCE_3)[0]));
         match bad {
             Err(PluginError::Failed(m)) => {
                 assert!(m.contains("forse_n") && m.contains("force_n"), "{m}");

@@ -66,6 +66,14 @@ impl<T: ?Sized> Param<T> {
         self
     }
 
+    /// The same parameter with other bounds (a shared group's member that one component allows
+    /// further).
+    pub const fn with_range(mut self, min: f64, max: f64) -> Self {
+        self.spec.min = min;
+        self.spec.max = max;
+        self
+    }
+
     /// The same parameter with another description.
     pub const fn with_doc(mut self, doc: &'static str) -> Self {
         self.spec.doc = doc;

@@ -1,7 +1,7 @@
 //! The parameter declarations of external drivers and primitives, turned into the host's
 //! [`ParamSpec`]s so that task and tree files are checked against them like built-ins.
 
-use crate::params::{ParamSpec, Params};
+use crate::params::{ParamSpec, ParamValue, Params};
 use crate::plugin::PluginError;
 use std::ffi::{CStr, c_char};
 use tacdiff_abi::ParamDecl;
@@ -77,7 +77,13 @@ pub(super) fn values(specs: &[ParamSpec], params: &Params) -> Result<Vec<f64>, P
     full.fill_defaults(specs);
     let mut out = Vec::with_capacity(specs.len());
     for s in specs {
-        let x = full.scalar(s.name);
+        // Specs that come at run time have no typed constant; a missing or non-number value is
+        // NaN, which the range check refuses.
+        let x = match full.value(s.name) {
+            Some(ParamValue::Scalar(x)) => *x,
+            Some(ParamValue::Integer(i)) => *i as f64,
+            _ => f64::NAN,
+        };
         if !s.in_range(x) {
             return Err(PluginError::Params(format!(
                 "`{}` must be a number in {} {}, got {x}",

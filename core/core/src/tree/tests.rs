@@ -2,7 +2,7 @@
 
 use crate::command::Command;
 use crate::observation::Observation;
-use crate::params::{ExprContext, ParamSpec, Params};
+use crate::params::{ExprContext, Param, ParamSpec, Params};
 use crate::plugin::{PluginError, PluginSource, Registry};
 use crate::primitive::{Primitive, PrimitiveFactory, Status, TickContext};
 use crate::robot::RobotState;
@@ -43,11 +43,11 @@ impl Primitive for Probe {
     }
 }
 
-const PROBE_PARAMS: &[ParamSpec] = &[
-    ParamSpec::text("name", Some("p"), "label in the log"),
-    ParamSpec::integer("ticks", -1, -1.0, 1e6, "ticks until done (-1: never)"),
-    ParamSpec::flag("succeed", true, "succeed (else fail) when done"),
-];
+const NAME: Param<str> = Param::text("name", Some("p"), "label in the log");
+const TICKS: Param<i64> = Param::integer("ticks", -1, -1.0, 1e6, "ticks until done (-1: never)");
+const SUCCEED: Param<bool> = Param::flag("succeed", true, "succeed (else fail) when done");
+
+const PROBE_PARAMS: &[ParamSpec] = &[NAME.spec(), TICKS.spec(), SUCCEED.spec()];
 
 struct ProbeFactory(Log);
 
@@ -63,9 +63,9 @@ impl PrimitiveFactory for ProbeFactory {
     }
     fn create(&self, p: &Params) -> Result<Box<dyn Primitive>, PluginError> {
         Ok(Box::new(Probe {
-            name: p.text("name").to_string(),
-            ticks: p.integer("ticks"),
-            succeed: p.flag("succeed"),
+            name: p.get(NAME).to_string(),
+            ticks: p.get(TICKS),
+            succeed: p.get(SUCCEED),
             count: 0,
             log: self.0.clone(),
         }))
