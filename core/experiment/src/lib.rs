@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::sync::Mutex;
 use tacdiff_core::executor::{Executor, TrialOutcome};
-use tacdiff_core::params::ParamValue;
+use tacdiff_core::params::{Param, ParamValue};
 use tacdiff_core::plugin::Registry;
 use tacdiff_core::runner::{TrialError, TrialJob, TrialSink, run_trials};
 use tacdiff_core::task::LoadedTask;
@@ -35,8 +35,21 @@ pub struct Dimension {
 }
 
 impl Dimension {
-    fn new(param: &str, indices: &[usize], lo: f64, hi: f64, label: &str) -> Self {
-        Self { param: param.into(), indices: indices.to_vec(), lo, hi, label: label.into() }
+    /// A scalar parameter of the primitive, by its declared constant.
+    pub fn scalar(param: Param<f64>, lo: f64, hi: f64, label: &str) -> Self {
+        Self { param: param.name().into(), indices: Vec::new(), lo, hi, label: label.into() }
+    }
+
+    /// Entries `indices` of a vector parameter (tied together), by its declared constant; an
+    /// index beyond `N` is refused where the values are read ([`current_values`]).
+    pub fn entries<const N: usize>(
+        param: Param<[f64; N]>,
+        indices: &[usize],
+        lo: f64,
+        hi: f64,
+        label: &str,
+    ) -> Self {
+        Self { param: param.name().into(), indices: indices.to_vec(), lo, hi, label: label.into() }
     }
 }
 
@@ -61,32 +74,31 @@ impl Space {
     /// 5 frequencies (x, y, z, rx, ry; rz keeps the tree's), 5 phases (y, z, rx, ry, rz,
     /// relative to x, which keeps the tree's), 2 stiffnesses (lateral x = y, rotational).
     pub fn expert18() -> Self {
-        let a = "search_amplitude";
-        let f = "search_frequency_hz";
-        let p = "search_phase_rad";
-        let k = "search_stiffness";
+        use tacdiff_skills::expert_insert::{
+            NAME, SEARCH_AMPLITUDE as A, SEARCH_FREQUENCY as F, SEARCH_PHASE as P, SEARCH_STIFFNESS as K,
+        };
         let tau = std::f64::consts::TAU;
         Self {
-            primitive: "expert_insert".into(),
+            primitive: NAME.into(),
             dims: vec![
-                Dimension::new(a, &[0], 0.0, 10.0, "a_fx"),
-                Dimension::new(a, &[1], 0.0, 10.0, "a_fy"),
-                Dimension::new(a, &[2], 0.0, 10.0, "a_fz"),
-                Dimension::new(a, &[3], 0.0, 1.0, "a_tx"),
-                Dimension::new(a, &[4], 0.0, 1.0, "a_ty"),
-                Dimension::new(a, &[5], 0.0, 1.0, "a_tz"),
-                Dimension::new(f, &[0], 0.0, 3.0, "f_x"),
-                Dimension::new(f, &[1], 0.0, 3.0, "f_y"),
-                Dimension::new(f, &[2], 0.0, 3.0, "f_z"),
-                Dimension::new(f, &[3], 0.0, 3.0, "f_rx"),
-                Dimension::new(f, &[4], 0.0, 3.0, "f_ry"),
-                Dimension::new(p, &[1], 0.0, tau, "phi_y"),
-                Dimension::new(p, &[2], 0.0, tau, "phi_z"),
-                Dimension::new(p, &[3], 0.0, tau, "phi_rx"),
-                Dimension::new(p, &[4], 0.0, tau, "phi_ry"),
-                Dimension::new(p, &[5], 0.0, tau, "phi_rz"),
-                Dimension::new(k, &[0, 1], 100.0, 3000.0, "k_lat"),
-                Dimension::new(k, &[3, 4, 5], 2.0, 200.0, "k_rot"),
+                Dimension::entries(A, &[0], 0.0, 10.0, "a_fx"),
+                Dimension::entries(A, &[1], 0.0, 10.0, "a_fy"),
+                Dimension::entries(A, &[2], 0.0, 10.0, "a_fz"),
+                Dimension::entries(A, &[3], 0.0, 1.0, "a_tx"),
+                Dimension::entries(A, &[4], 0.0, 1.0, "a_ty"),
+                Dimension::entries(A, &[5], 0.0, 1.0, "a_tz"),
+                Dimension::entries(F, &[0], 0.0, 3.0, "f_x"),
+                Dimension::entries(F, &[1], 0.0, 3.0, "f_y"),
+                Dimension::entries(F, &[2], 0.0, 3.0, "f_z"),
+                Dimension::entries(F, &[3], 0.0, 3.0, "f_rx"),
+                Dimension::entries(F, &[4], 0.0, 3.0, "f_ry"),
+                Dimension::entries(P, &[1], 0.0, tau, "phi_y"),
+                Dimension::entries(P, &[2], 0.0, tau, "phi_z"),
+                Dimension::entries(P, &[3], 0.0, tau, "phi_rx"),
+                Dimension::entries(P, &[4], 0.0, tau, "phi_ry"),
+                Dimension::entries(P, &[5], 0.0, tau, "phi_rz"),
+                Dimension::entries(K, &[0, 1], 100.0, 3000.0, "k_lat"),
+                Dimension::entries(K, &[3, 4, 5], 2.0, 200.0, "k_rot"),
             ],
         }
     }
@@ -96,21 +108,22 @@ impl Space {
     /// stage durations, the tilt and shift, the pushes and lateral forces, and the wiggle
     /// (yaw search) amplitude and frequency.
     pub fn corner12() -> Self {
+        use tacdiff_skills::corner_insert as c;
         Self {
-            primitive: "corner_insert".into(),
+            primitive: c::NAME.into(),
             dims: vec![
-                Dimension::new("tilt_time_s", &[], 0.2, 1.2, "t_tilt"),
-                Dimension::new("drop_time_s", &[], 0.05, 0.6, "t_drop"),
-                Dimension::new("slide_time_s", &[], 0.3, 2.5, "t_slide"),
-                Dimension::new("stand_time_s", &[], 0.3, 2.5, "t_stand"),
-                Dimension::new("tilt_rad", &[], 0.05, 0.3, "tilt"),
-                Dimension::new("offset_m", &[], 0.0, 0.006, "offset"),
-                Dimension::new("push_n", &[], 2.0, 20.0, "push"),
-                Dimension::new("slide_push_n", &[], 1.0, 10.0, "slide_push"),
-                Dimension::new("corner_force_n", &[], 1.0, 10.0, "f_corner"),
-                Dimension::new("insert_corner_force_n", &[], 0.0, 5.0, "f_corner_in"),
-                Dimension::new("yaw_torque_nm", &[], 0.0, 0.3, "a_tz"),
-                Dimension::new("yaw_frequency_hz", &[], 0.2, 4.0, "f_tz"),
+                Dimension::scalar(c::TILT_TIME, 0.2, 1.2, "t_tilt"),
+                Dimension::scalar(c::DROP_TIME, 0.05, 0.6, "t_drop"),
+                Dimension::scalar(c::SLIDE_TIME, 0.3, 2.5, "t_slide"),
+                Dimension::scalar(c::STAND_TIME, 0.3, 2.5, "t_stand"),
+                Dimension::scalar(c::TILT, 0.05, 0.3, "tilt"),
+                Dimension::scalar(c::OFFSET, 0.0, 0.006, "offset"),
+                Dimension::scalar(c::PUSH, 2.0, 20.0, "push"),
+                Dimension::scalar(c::SLIDE_PUSH, 1.0, 10.0, "slide_push"),
+                Dimension::scalar(c::CORNER_FORCE, 1.0, 10.0, "f_corner"),
+                Dimension::scalar(c::INSERT_CORNER_FORCE, 0.0, 5.0, "f_corner_in"),
+                Dimension::scalar(c::YAW_TORQUE, 0.0, 0.3, "a_tz"),
+                Dimension::scalar(c::YAW_FREQUENCY, 0.2, 4.0, "f_tz"),
             ],
         }
     }
