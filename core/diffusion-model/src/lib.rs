@@ -9,6 +9,8 @@
 //! - [`Schedule`]: the DDPM schedule (beta[0] = b1, alpha_bar includes index 0).
 //! - [`Model::forward`] and [`Model::sample`]: the reference f32 forward pass and sampler.
 //! - [`noise`]: the seeded noise every backend draws the same way.
+//! - [`backend`]: what the `native`, `onnx` and `torch` policy backends share (parameters,
+//!   error, input checks, noise stream); each keeps only its engine.
 //! - `export` (feature `onnx`): writes ONNX graphs of one estimator call and of the whole
 //!   sampler (noise as an input).
 //!
@@ -18,6 +20,7 @@
 //! h1 = GELU(BN(fc1[x_e, x_prev_e, y_e, t_e])); h2 = GELU(BN(fc2[h1/1.414, y, t])) + h1/1.414;
 //! h3 = GELU(BN(fc3[h2/1.414, y, t])) + h2/1.414; eps = fc4[h3, y, t].
 
+pub mod backend;
 mod config;
 mod error;
 #[cfg(feature = "onnx")]

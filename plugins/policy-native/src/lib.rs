@@ -21,47 +21,41 @@ mod prepared;
 pub use kernels::{Isa, Precision};
 
 use engine::Engine;
-use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Choice, Param, ParamSpec, Params, concat};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyContext, PolicyFactory, PolicyOutput};
-use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
-use tacdiff_diffusion_model::{MAX_INPUT_WIDTH, Model, ModelConfig, ModelError};
+use tacdiff_diffusion_model::backend::{self, BackendError, EngineError, NoiseStream, io};
+use tacdiff_diffusion_model::{MAX_INPUT_WIDTH, Model, ModelConfig};
 use thiserror::Error;
 
-/// Errors of the native backend.
+/// Errors of the native backend: the shared ones, and its engine's.
+pub type NativeError = BackendError<NativeEngineError>;
+
+/// What fails in the native engine itself.
 #[derive(Debug, Error)]
-pub enum NativeError {
-    /// The model could not be loaded or is unusable.
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    /// The model is valid but not a policy of this project (input 36, output 6).
-    #[error("model shape unsupported by the policy: {0}")]
-    Unsupported(String),
-    /// A bad option.
-    #[error("invalid option: {0}")]
-    Option(String),
-    /// Bad runtime input (observation or noise).
-    #[error("invalid input: {0}")]
-    Input(String),
-    /// The sampler produced a non-finite action (weights or inputs far out of range).
-    #[error("the sampler produced a non-finite action {0:?}")]
-    NonFinite(Vec<f32>),
-    /// The worker thread could not be started or died.
-    #[error("native backend thread failure: {0}")]
-    Thread(String),
+pub enum NativeEngineError {
+    /// The worker thread could not be started.
+    #[error("native backend thread failure: cannot start the worker: {0}")]
+    Spawn(#[source] std::io::Error),
+    /// The worker thread died.
+    #[error("native backend thread failure: worker thread died")]
+    WorkerDied,
 }
 
-impl From<NativeError> for PluginError {
-    fn from(e: NativeError) -> Self {
-        match e {
-            NativeError::Option(_) | NativeError::Model(_) | NativeError::Unsupported(_) => {
-                PluginError::Params(e.to_string())
-            }
-            _ => PluginError::Failed(e.to_string()),
-        }
+impl EngineError for NativeEngineError {}
+
+impl From<NativeEngineError> for NativeError {
+    fn from(e: NativeEngineError) -> Self {
+        BackendError::Engine(e)
+    }
+}
+
+impl Choice for Precision {
+    const NAMES: &'static [&'static str] = &["f32", "f16", "bf16", "int8"];
+    fn from_index(index: usize) -> Option<Self> {
+        [Precision::F32, Precision::F16, Precision::Bf16, Precision::Int8].get(index).copied()
     }
 }
 
@@ -89,8 +83,7 @@ impl Default for NativeOptions {
 /// A native TacDiffusion policy.
 pub struct NativePolicy {
     engine: Engine,
-    rng: ChaCha8Rng,
-    noise: Vec<f32>,
+    noise: NoiseStream,
     xin: Vec<f32>,
     out: Vec<f32>,
     trace_on: bool,
@@ -126,11 +119,10 @@ impl NativePolicy {
         let step_bytes = prep.step_bytes();
         let calls = prep.calls.len();
         let a = prep.a;
-        let noise = vec![0.0; prep.noise_len];
-        let engine = Engine::new(prep, isa, opts.threads).map_err(|e| NativeError::Thread(e.to_string()))?;
+        let noise = NoiseStream::new(opts.seed, prep.noise_len);
+        let engine = Engine::new(prep, isa, opts.threads).map_err(NativeEngineError::Spawn)?;
         Ok(Self {
             engine,
-            rng: noise_rng(opts.seed),
             noise,
             xin: vec![0.0; m.config.input_width()],
             out: vec![0.0; a],
@@ -145,12 +137,12 @@ impl NativePolicy {
 
     /// Reseeds the noise.
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = noise_rng(seed);
+        self.noise.reseed(seed);
     }
 
     /// One action from `obs` with noise drawn from the policy's generator.
     pub fn act_slice(&mut self, obs: &[f32]) -> Result<&[f32], NativeError> {
-        fill_standard_normal(&mut self.rng, &mut self.noise);
+        self.noise.draw();
         self.run(obs, None)
     }
 
@@ -158,28 +150,13 @@ impl NativePolicy {
     /// `tacdiff_diffusion_model::noise`): the same noise gives the same action as the reference
     /// sampler `Model::sample`, to rounding.
     pub fn act_with_noise(&mut self, obs: &[f32], noise: &[f32]) -> Result<&[f32], NativeError> {
-        if noise.len() != self.noise.len() {
-            return Err(NativeError::Input(format!(
-                "noise has {} values, the sampler needs {}",
-                noise.len(),
-                self.noise.len()
-            )));
-        }
+        io::check_noise_len(noise, self.noise.len())?;
         self.run(obs, Some(noise))
     }
 
     fn run(&mut self, obs: &[f32], external: Option<&[f32]>) -> Result<&[f32], NativeError> {
-        let noise: &[f32] = external.unwrap_or(&self.noise);
-        if obs.len() != self.xin.len() {
-            return Err(NativeError::Input(format!(
-                "observation has {} values, the model takes {}",
-                obs.len(),
-                self.xin.len()
-            )));
-        }
-        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
-            return Err(NativeError::Input(format!("observation value {i} is {} (not finite)", obs[i])));
-        }
+        let noise: &[f32] = external.unwrap_or(self.noise.current());
+        io::check_observation(obs, self.xin.len())?;
         if noise.iter().any(|v| !v.is_finite()) {
             return Err(NativeError::Input("noise is not finite".into()));
         }
@@ -193,10 +170,7 @@ impl NativePolicy {
         }
         self.trace.clear();
         let trace = if self.trace_on { Some(&mut self.trace) } else { None };
-        let y = self
-            .engine
-            .run(&self.xin, noise, trace)
-            .map_err(|_| NativeError::Thread("worker thread died".into()))?;
+        let y = self.engine.run(&self.xin, noise, trace).map_err(|_| NativeEngineError::WorkerDied)?;
         self.out.copy_from_slice(y);
         if let Some([_, _, m, s]) = &self.engine.prepared().norm {
             for ((v, m), s) in self.out.iter_mut().zip(m).zip(s) {
@@ -209,9 +183,7 @@ impl NativePolicy {
                 }
             }
         }
-        if self.out.iter().any(|v| !v.is_finite()) {
-            return Err(NativeError::NonFinite(self.out.clone()));
-        }
+        io::check_finite(&self.out)?;
         Ok(&self.out)
     }
 
@@ -283,72 +255,43 @@ impl NativePolicy {
     /// One action from the network's whole input (36 values, or 38 with the clock).
     fn act_inputs(&mut self, input: &[f32]) -> Result<PolicyOutput, PluginError> {
         let y = self.act_slice(input)?;
-        let mut out = [0.0f32; 6];
-        if y.len() != out.len() {
-            return Err(PluginError::Failed(format!("model action width {} is not 6", y.len())));
-        }
-        out.copy_from_slice(y);
-        Ok(out)
+        Ok(io::policy_action::<NativeEngineError>(y)?)
     }
 }
 
 /// Builds `native` policies.
 pub struct NativeFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller).",
-    ),
-    ParamSpec::integer(
-        "threads",
-        1,
-        1.0,
-        2.0,
-        "Threads per action: 1, or 2 (the rows of fc1..fc3 split across two cores; the second thread spins while actions come back to back).",
-    ),
-    ParamSpec::text(
-        "precision",
-        Some("f32"),
-        "Weights of fc1..fc3: f32 (matches the reference and ONNX Runtime to ~2e-6), f16 or bf16 (half the memory traffic, f32 accumulation; on the released DF3 ~6e-4 and ~2e-3 relative), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~2e-2 on the released DF3).",
-    ),
-    ParamSpec::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace)."),
-];
+const THREADS: Param<i64> = backend::params::threads(
+    2.0,
+    "Threads per action: 1, or 2 (the rows of fc1..fc3 split across two cores; the second thread spins while actions come back to back).",
+);
+const PRECISION: Param<Precision> = Param::choice(
+    "precision",
+    "f32",
+    "Weights of fc1..fc3: f32 (matches the reference and ONNX Runtime to ~2e-6), f16 or bf16 (half the memory traffic, f32 accumulation; on the released DF3 ~6e-4 and ~2e-3 relative), or int8 (a quarter; per-row scales, 16-bit activations, AVX512-VNNI; ~2e-2 on the released DF3).",
+);
+const TRACE: Param<bool> =
+    Param::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace).");
+const OWN: &[ParamSpec] = &[PRECISION.spec(), TRACE.spec()];
+const SHARED: &[ParamSpec] = &[backend::params::MODEL.spec(), backend::params::SEED.spec(), THREADS.spec()];
+const PARAMS: [ParamSpec; SHARED.len() + OWN.len()] = concat(&[SHARED, OWN]);
 
 impl NativeFactory {
     /// Builds a [`NativePolicy`] (the concrete type, for the trace and the benchmark).
     pub fn create_native(&self, params: &Params) -> Result<NativePolicy, NativeError> {
-        let path = params.text("model");
-        if path.is_empty() {
-            return Err(NativeError::Option("`model` (a safetensors path) is required".into()));
-        }
-        let prec = params.text("precision");
-        let precision = if prec.is_empty() {
-            Precision::F32
-        } else {
-            Precision::parse(prec)
-                .ok_or_else(|| NativeError::Option(format!("precision `{prec}` (f32, f16, bf16 or int8)")))?
+        let path = backend::params::model_path(params, backend::params::MODEL, "a safetensors path")?;
+        let opts = NativeOptions {
+            threads: backend::params::thread_count(params, THREADS)?,
+            precision: backend::params::checked_choice(params, PRECISION)?,
+            trace: params.get(TRACE),
+            seed: backend::params::seed(params)?,
+            isa: None,
         };
-        let threads = match params.integer("threads") {
-            0 => 1,
-            t @ 1..=2 => t as usize,
-            t => return Err(NativeError::Option(format!("threads = {t} (1 or 2)"))),
-        };
-        let seed = params.integer("seed");
-        let seed =
-            u64::try_from(seed).map_err(|_| NativeError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let opts = NativeOptions { threads, precision, trace: params.flag("trace"), seed, isa: None };
-        let m = Model::load(Path::new(path))?;
+        let m = Model::load(path)?;
         let c = &m.config;
         let fed = c.layout_obs_dim();
+        let path = path.display();
         if c.n_obs != 2 || c.obs_dim != fed {
             return Err(NativeError::Unsupported(format!(
                 "{path}: input width {} ({} x {}), the policy feeds 36 (18 x 2; other widths only with the clock, pose or internal-wrench flags of model.json)",
@@ -377,7 +320,7 @@ impl PolicyFactory for NativeFactory {
     }
 
     fn params(&self) -> &[ParamSpec] {
-        PARAMS
+        &PARAMS
     }
 
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {

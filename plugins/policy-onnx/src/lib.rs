@@ -6,7 +6,7 @@
 //! (`.runtime/onnx/venv/...` or `.runtime/onnx/...`, then
 //! `lib/python3.11/site-packages/onnxruntime/capi/libonnxruntime.so.1.31.1`, looked up from the
 //! working directory and from the source tree). Without it, [`OnnxPolicy`] construction returns
-//! [`OnnxError::Library`] naming the paths tried (ort's dlopen panic is caught as well).
+//! [`OnnxEngineError::Library`] naming the paths tried (ort's dlopen panic is caught as well).
 //!
 //! `model` may be
 //! - a safetensors model (config JSON beside it): its sampler is exported in memory with
@@ -16,16 +16,15 @@
 //!   export). A graph without a `noise` input (the authors' release, which draws its noise
 //!   inside with `RandomNormalLike`) runs too, but `reset(seed)` cannot make it reproducible.
 
-use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params, concat};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
+use tacdiff_diffusion_model::backend::{self, BackendError, EngineError, NoiseStream, io};
 use tacdiff_diffusion_model::export::sampler_graph;
-use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
-use tacdiff_diffusion_model::{Model, ModelError, Schedule};
+use tacdiff_diffusion_model::{Model, Schedule};
 use thiserror::Error;
 
 use ort::environment::Environment;
@@ -38,46 +37,47 @@ pub const LIBRARY_FILE: &str = "libonnxruntime.so.1.31.1";
 /// Its place inside a Python 3.11 virtual environment.
 pub const LIBRARY_IN_VENV: &str = "lib/python3.11/site-packages/onnxruntime/capi/libonnxruntime.so.1.31.1";
 
-/// Errors of the ONNX backend.
+/// Errors of the ONNX backend: the shared ones, and ONNX Runtime's.
+pub type OnnxError = BackendError<OnnxEngineError>;
+
+/// What fails in ONNX Runtime.
 #[derive(Debug, Error)]
-pub enum OnnxError {
+pub enum OnnxEngineError {
     /// The ONNX Runtime library could not be found or loaded.
     #[error("ONNX Runtime is unavailable: {0}")]
     Library(String),
-    /// The tacdiff model could not be loaded or exported.
-    #[error(transparent)]
-    Model(#[from] ModelError),
     /// ONNX Runtime refused the graph or failed to run it.
-    #[error("ONNX Runtime: {0}")]
-    Runtime(String),
-    /// The graph or model is not a policy of this project.
-    #[error("model unsupported by the policy: {0}")]
-    Unsupported(String),
-    /// A bad option.
-    #[error("invalid option: {0}")]
-    Option(String),
-    /// Bad runtime input.
-    #[error("invalid input: {0}")]
-    Input(String),
-    /// The graph produced a non-finite action.
-    #[error("the sampler produced a non-finite action {0:?}")]
-    NonFinite(Vec<f32>),
+    #[error("ONNX Runtime: {what}: {source}")]
+    Runtime {
+        /// The step (or the graph file).
+        what: String,
+        /// ONNX Runtime's (or the file check's) reason.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
-impl From<OnnxError> for PluginError {
-    fn from(e: OnnxError) -> Self {
-        match e {
-            OnnxError::Option(_) | OnnxError::Model(_) | OnnxError::Unsupported(_) => {
-                PluginError::Params(e.to_string())
-            }
-            OnnxError::Library(_) => PluginError::Load { path: "onnxruntime".into(), reason: e.to_string() },
-            _ => PluginError::Failed(e.to_string()),
+impl EngineError for OnnxEngineError {
+    fn to_plugin_error(&self) -> PluginError {
+        match self {
+            Self::Library(_) => PluginError::Load { path: "onnxruntime".into(), reason: self.to_string() },
+            Self::Runtime { .. } => PluginError::Failed(self.to_string()),
         }
     }
 }
 
-fn rt<E: std::fmt::Display>(what: &'static str) -> impl FnOnce(E) -> OnnxError {
-    move |e| OnnxError::Runtime(format!("{what}: {e}"))
+impl From<OnnxEngineError> for OnnxError {
+    fn from(e: OnnxEngineError) -> Self {
+        BackendError::Engine(e)
+    }
+}
+
+fn unavailable(reason: String) -> OnnxError {
+    OnnxEngineError::Library(reason).into()
+}
+
+/// ONNX Runtime's error at step `what` (builder errors carry the builder: dropped here).
+fn rt<E: Into<ort::Error>>(what: &'static str) -> impl FnOnce(E) -> OnnxError {
+    move |e| OnnxEngineError::Runtime { what: what.into(), source: Box::new(e.into()) }.into()
 }
 
 /// The library paths tried when neither the `library` parameter nor `ORT_DYLIB_PATH` is set.
@@ -108,7 +108,7 @@ pub fn find_library(explicit: Option<&Path>) -> Result<PathBuf, OnnxError> {
         return Ok(p.clone());
     }
     let list: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
-    Err(OnnxError::Library(format!(
+    Err(unavailable(format!(
         "{LIBRARY_FILE} not found (from {from}: {}); run core/diffusion-model/scripts/setup-onnxruntime.sh \
          or set ORT_DYLIB_PATH",
         list.join(", ")
@@ -128,7 +128,7 @@ fn panic_text(p: Box<dyn std::any::Any + Send>) -> String {
 
 /// Loads the library (once per process) and returns the environment and its library path.
 pub fn environment(library: Option<&Path>) -> Result<(PathBuf, Environment), OnnxError> {
-    let mut g = ENV.lock().map_err(|_| OnnxError::Library("environment lock poisoned".into()))?;
+    let mut g = ENV.lock().map_err(|_| unavailable("environment lock poisoned".into()))?;
     if let Some((p, e)) = g.as_ref() {
         // ort binds one library per process: a second, different one would be silently ignored.
         if let Some(asked) = library {
@@ -136,7 +136,7 @@ pub fn environment(library: Option<&Path>) -> Result<(PathBuf, Environment), Onn
                 a == b || a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(x, y)| x == y)
             };
             if !same(asked, p) {
-                return Err(OnnxError::Library(format!(
+                return Err(unavailable(format!(
                     "ONNX Runtime is already loaded from {} in this process, so {} cannot be used as well; \
                      give every onnx policy of a run the same `library` (or none)",
                     p.display(),
@@ -149,10 +149,10 @@ pub fn environment(library: Option<&Path>) -> Result<(PathBuf, Environment), Onn
     let path = find_library(library)?;
     let p2 = path.clone();
     let built = std::panic::catch_unwind(move || -> Result<Environment, OnnxError> {
-        let b = ort::init_from(&p2).map_err(|e| OnnxError::Library(e.to_string()))?;
-        b.with_name("tacdiff").build().map_err(|e| OnnxError::Library(format!("{}: {e}", p2.display())))
+        let b = ort::init_from(&p2).map_err(|e| unavailable(e.to_string()))?;
+        b.with_name("tacdiff").build().map_err(|e| unavailable(format!("{}: {e}", p2.display())))
     })
-    .map_err(|p| OnnxError::Library(format!("{}: loading panicked: {}", path.display(), panic_text(p))))??;
+    .map_err(|p| unavailable(format!("{}: loading panicked: {}", path.display(), panic_text(p))))??;
     *g = Some((path.clone(), built.clone()));
     Ok((path, built))
 }
@@ -179,8 +179,7 @@ impl Default for OnnxOptions {
 /// A TacDiffusion policy run by ONNX Runtime.
 pub struct OnnxPolicy {
     session: Session,
-    rng: ChaCha8Rng,
-    noise: Vec<f32>,
+    noise: NoiseStream,
     input: Vec<f32>,
     has_noise: bool,
     library: PathBuf,
@@ -206,13 +205,7 @@ impl OnnxPolicy {
     /// Exports `model`'s sampler in memory and opens it.
     pub fn from_model(model: &Model, opts: &OnnxOptions) -> Result<Self, OnnxError> {
         let c = &model.config;
-        if c.input_width() != 36 || c.action_dim != 6 {
-            return Err(OnnxError::Unsupported(format!(
-                "input width {}, action width {}; the policy needs 36 -> 6",
-                c.input_width(),
-                c.action_dim
-            )));
-        }
+        io::check_paper_shape(c)?;
         let g = sampler_graph(model, &Schedule::new(c))?;
         let bytes = protobuf_bytes(&g)?;
         Self::build(Source::Memory(bytes), opts)
@@ -232,9 +225,12 @@ impl OnnxPolicy {
         let session = match src {
             Source::File(p) => {
                 // ONNX Runtime reads the file itself: a FIFO or a device would block it.
+                let file = |e| -> OnnxError {
+                    OnnxEngineError::Runtime { what: p.display().to_string(), source: e }.into()
+                };
                 tacdiff_core::files::check_regular(p, tacdiff_core::files::MODEL_FILE_MAX_BYTES)
-                    .map_err(|e| OnnxError::Runtime(format!("{}: {e}", p.display())))?;
-                b.commit_from_file(p).map_err(|e| OnnxError::Runtime(format!("{}: {e}", p.display())))?
+                    .map_err(|e| file(Box::new(e)))?;
+                b.commit_from_file(p).map_err(|e| file(Box::new(ort::Error::from(e))))?
             }
             Source::Memory(bytes) => b.commit_from_memory(&bytes).map_err(rt("exported graph"))?,
         };
@@ -266,8 +262,7 @@ impl OnnxPolicy {
         }
         Ok(Self {
             session,
-            rng: noise_rng(opts.seed),
-            noise: vec![0.0; noise_len.unwrap_or(0)],
+            noise: NoiseStream::new(opts.seed, noise_len.unwrap_or(0)),
             input: vec![0.0; 36],
             has_noise: noise_len.is_some(),
             library,
@@ -286,14 +281,13 @@ impl OnnxPolicy {
 
     /// Reseeds the noise.
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = noise_rng(seed);
+        self.noise.reseed(seed);
     }
 
     /// One action with noise from the policy's generator.
     pub fn act_slice(&mut self, obs: &[f32]) -> Result<[f32; 6], OnnxError> {
         let mut noise = std::mem::take(&mut self.noise);
-        fill_standard_normal(&mut self.rng, &mut noise);
-        let r = self.run(obs, &noise);
+        let r = self.run(obs, noise.draw());
         self.noise = noise;
         r
     }
@@ -303,26 +297,12 @@ impl OnnxPolicy {
         if !self.has_noise {
             return Err(OnnxError::Unsupported("the graph has no `noise` input".into()));
         }
-        if noise.len() != self.noise.len() {
-            return Err(OnnxError::Input(format!(
-                "noise has {} values, the graph takes {}",
-                noise.len(),
-                self.noise.len()
-            )));
-        }
+        io::check_noise_len(noise, self.noise.len())?;
         self.run(obs, noise)
     }
 
     fn run(&mut self, obs: &[f32], noise: &[f32]) -> Result<[f32; 6], OnnxError> {
-        if obs.len() != 36 {
-            return Err(OnnxError::Input(format!(
-                "observation has {} values, the graph takes 36",
-                obs.len()
-            )));
-        }
-        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
-            return Err(OnnxError::Input(format!("observation value {i} is {} (not finite)", obs[i])));
-        }
+        io::check_observation(obs, self.input.len())?;
         self.input.copy_from_slice(obs);
         let x = TensorRef::from_array_view(([1usize, 36], &self.input[..])).map_err(rt("input tensor"))?;
         let outputs = if self.has_noise {
@@ -332,18 +312,7 @@ impl OnnxPolicy {
             self.session.run(ort::inputs!["input" => x]).map_err(rt("run"))?
         };
         let (_, data) = outputs[0].try_extract_tensor::<f32>().map_err(rt("output"))?;
-        let mut out = [0.0f32; 6];
-        if data.len() != 6 {
-            return Err(OnnxError::Unsupported(format!(
-                "the graph's output has {} values, not 6",
-                data.len()
-            )));
-        }
-        out.copy_from_slice(data);
-        if out.iter().any(|v| !v.is_finite()) {
-            return Err(OnnxError::NonFinite(out.to_vec()));
-        }
-        Ok(out)
+        io::policy_action(data)
     }
 }
 
@@ -364,51 +333,33 @@ impl Policy for OnnxPolicy {
 /// Builds `onnx` policies.
 pub struct OnnxFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "A safetensors model (config JSON beside it; its sampler is exported to ONNX in memory) or an .onnx graph with inputs `input` [1, 36] and optionally `noise` [1, L].",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller; same as the native backend).",
-    ),
-    ParamSpec::integer("threads", 1, 1.0, 64.0, "ONNX Runtime intra-op threads."),
-    ParamSpec::text(
-        "library",
-        Some(""),
-        "Path of libonnxruntime.so.1.31.1 (empty: ORT_DYLIB_PATH, else the project's .runtime/onnx environment).",
-    ),
-    ParamSpec::flag("no_optimise", false, "Disable ONNX Runtime's graph optimisations."),
-];
+const MODEL: Param<str> = backend::params::MODEL.with_doc(
+    "A safetensors model (config JSON beside it; its sampler is exported to ONNX in memory) or an .onnx graph with inputs `input` [1, 36] and optionally `noise` [1, L].",
+);
+const THREADS: Param<i64> = backend::params::threads(64.0, "ONNX Runtime intra-op threads.");
+const LIBRARY: Param<str> = Param::text(
+    "library",
+    Some(""),
+    "Path of libonnxruntime.so.1.31.1 (empty: ORT_DYLIB_PATH, else the project's .runtime/onnx environment).",
+);
+const NO_OPTIMISE: Param<bool> =
+    Param::flag("no_optimise", false, "Disable ONNX Runtime's graph optimisations.");
+const SHARED: &[ParamSpec] = &[MODEL.spec(), backend::params::SEED.spec(), THREADS.spec()];
+const OWN: &[ParamSpec] = &[LIBRARY.spec(), NO_OPTIMISE.spec()];
+const PARAMS: [ParamSpec; SHARED.len() + OWN.len()] = concat(&[SHARED, OWN]);
 
 impl OnnxFactory {
     /// Builds an [`OnnxPolicy`] (the concrete type).
     pub fn create_onnx(&self, params: &Params) -> Result<OnnxPolicy, OnnxError> {
-        let path = params.text("model");
-        if path.is_empty() {
-            return Err(OnnxError::Option("`model` (a safetensors or .onnx path) is required".into()));
-        }
-        let seed = params.integer("seed");
-        let seed =
-            u64::try_from(seed).map_err(|_| OnnxError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let threads = match params.integer("threads") {
-            0 => 1,
-            t @ 1..=64 => t as usize,
-            t => return Err(OnnxError::Option(format!("threads = {t} (1..=64)"))),
-        };
-        let lib = params.text("library");
+        let path = backend::params::model_path(params, MODEL, "a safetensors or .onnx path")?;
+        let lib = params.get(LIBRARY);
         let opts = OnnxOptions {
-            seed,
-            threads,
+            seed: backend::params::seed(params)?,
+            threads: backend::params::thread_count(params, THREADS)?,
             library: (!lib.is_empty()).then(|| PathBuf::from(lib)),
-            optimise: !params.flag("no_optimise"),
+            optimise: !params.get(NO_OPTIMISE),
         };
-        OnnxPolicy::load(Path::new(path), &opts)
+        OnnxPolicy::load(path, &opts)
     }
 }
 
@@ -422,7 +373,7 @@ impl PolicyFactory for OnnxFactory {
     }
 
     fn params(&self) -> &[ParamSpec] {
-        PARAMS
+        &PARAMS
     }
 
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 use tacdiff_diffusion_model::{Model, ModelConfig};
-use tacdiff_policy_onnx::{OnnxError, OnnxOptions, OnnxPolicy};
+use tacdiff_policy_onnx::{OnnxEngineError, OnnxError, OnnxOptions, OnnxPolicy};
 
 #[test]
 fn absent_or_invalid_library_is_a_clear_error() {
@@ -13,7 +13,7 @@ fn absent_or_invalid_library_is_a_clear_error() {
         ..OnnxOptions::default()
     };
     match OnnxPolicy::from_model(&model, &absent) {
-        Err(e @ OnnxError::Library(_)) => {
+        Err(e @ OnnxError::Engine(OnnxEngineError::Library(_))) => {
             eprintln!("absent: {e}");
             assert!(e.to_string().contains("not found"));
         }
@@ -26,7 +26,7 @@ fn absent_or_invalid_library_is_a_clear_error() {
         ..OnnxOptions::default()
     };
     match OnnxPolicy::from_model(&model, &bogus) {
-        Err(e @ OnnxError::Library(_)) => eprintln!("not a library: {e}"),
+        Err(e @ OnnxError::Engine(OnnxEngineError::Library(_))) => eprintln!("not a library: {e}"),
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("a policy from Cargo.toml"),
     }

@@ -16,19 +16,26 @@ pub fn load_into(vs: &VarStore, model: &Model) -> Result<(), TorchError> {
             continue;
         }
         let Some(mut v) = vars.remove(&name) else {
-            return Err(TorchError::Layout(format!("the torch module has no variable `{name}`")));
+            return Err(crate::TorchEngineError::Layout(format!(
+                "the torch module has no variable `{name}`"
+            ))
+            .into());
         };
         let dims: Vec<i64> = shape.iter().map(|d| *d as i64).collect();
         if v.size() != dims {
-            return Err(TorchError::Layout(format!(
+            return Err(crate::TorchEngineError::Layout(format!(
                 "`{name}`: torch shape {:?}, file shape {dims:?}",
                 v.size()
-            )));
+            ))
+            .into());
         }
         tch::no_grad(|| v.copy_(&Tensor::from_slice(data).reshape(&dims[..]).to_device(v.device())));
     }
     if let Some(name) = vars.keys().next() {
-        return Err(TorchError::Layout(format!("the model file has no tensor for torch variable `{name}`")));
+        return Err(crate::TorchEngineError::Layout(format!(
+            "the model file has no tensor for torch variable `{name}`"
+        ))
+        .into());
     }
     Ok(())
 }
@@ -44,8 +51,8 @@ pub fn model_from(
     for (name, t) in vs.variables() {
         let shape: Vec<usize> = t.size().iter().map(|d| *d as usize).collect();
         let flat = t.detach().to_kind(Kind::Float).to_device(tch::Device::Cpu).flatten(0, -1);
-        let data =
-            Vec::<f32>::try_from(&flat).map_err(|e| TorchError::Torch(format!("reading `{name}`: {e}")))?;
+        let data = Vec::<f32>::try_from(&flat)
+            .map_err(|source| crate::TorchEngineError::Read { name: name.to_string(), source })?;
         tensors.insert(name, (shape, data));
     }
     if let Some(parts) = norm {

@@ -23,43 +23,49 @@ pub use net::TorchNet;
 pub use policy::{TorchFactory, TorchPolicy};
 pub use train::{EpochRecord, StepProgress, TrainConfig, TrainOutcome, TrainingSet, denoising_loss, train};
 
-use tacdiff_core::plugin::PluginError;
-use tacdiff_diffusion_model::ModelError;
+use tacdiff_diffusion_model::backend::{BackendError, EngineError};
 use thiserror::Error;
 
-/// Errors of the libtorch backend and the trainer.
+/// Errors of the libtorch backend and the trainer: the shared backend ones, and libtorch's.
+pub type TorchError = BackendError<TorchEngineError>;
+
+/// What fails in libtorch or between it and the model file.
 #[derive(Debug, Error)]
-pub enum TorchError {
-    /// The model file or config.
-    #[error(transparent)]
-    Model(#[from] ModelError),
+pub enum TorchEngineError {
     /// The torch module and the model file disagree on a tensor.
     #[error("weight layout: {0}")]
     Layout(String),
     /// libtorch reported an error.
     #[error("libtorch: {0}")]
-    Torch(String),
-    /// A model the backend cannot run.
-    #[error("model unsupported by the policy: {0}")]
-    Unsupported(String),
-    /// A bad option.
-    #[error("invalid option: {0}")]
-    Option(String),
-    /// Bad input data.
-    #[error("invalid input: {0}")]
-    Input(String),
-    /// The sampler or the training loss became non-finite.
-    #[error("non-finite result {0:?}")]
-    NonFinite(Vec<f32>),
+    Torch(#[source] tch::TchError),
+    /// libtorch failed reading a named tensor.
+    #[error("libtorch: reading `{name}`: {source}")]
+    Read {
+        /// The tensor.
+        name: String,
+        /// libtorch's reason.
+        source: tch::TchError,
+    },
+    /// The training loss became non-finite.
+    #[error("the training loss became non-finite ({0})")]
+    NonFiniteLoss(f64),
 }
 
-impl From<TorchError> for PluginError {
-    fn from(e: TorchError) -> Self {
-        match e {
-            TorchError::Option(_) | TorchError::Model(_) | TorchError::Unsupported(_) => {
-                PluginError::Params(e.to_string())
-            }
-            _ => PluginError::Failed(e.to_string()),
-        }
+impl EngineError for TorchEngineError {}
+
+impl From<TorchEngineError> for TorchError {
+    fn from(e: TorchEngineError) -> Self {
+        BackendError::Engine(e)
     }
+}
+
+impl From<tch::TchError> for TorchEngineError {
+    fn from(e: tch::TchError) -> Self {
+        TorchEngineError::Torch(e)
+    }
+}
+
+/// A libtorch error as the backend's.
+pub(crate) fn torch(e: tch::TchError) -> TorchError {
+    TorchEngineError::Torch(e).into()
 }

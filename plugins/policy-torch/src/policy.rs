@@ -3,13 +3,12 @@
 use crate::TorchError;
 use crate::convert::load_into;
 use crate::net::{TorchNet, matrix};
-use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use tacdiff_core::observation::PolicyInput;
-use tacdiff_core::params::{ParamSpec, Params};
+use tacdiff_core::params::{Param, ParamSpec, Params};
 use tacdiff_core::plugin::PluginError;
 use tacdiff_core::policy::{Policy, PolicyFactory, PolicyOutput};
-use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
+use tacdiff_diffusion_model::backend::{self, NoiseStream, io};
 use tacdiff_diffusion_model::{Model, Normalisation, Schedule, StepCoefficients};
 use tch::nn::VarStore;
 use tch::{Device, Tensor};
@@ -25,8 +24,7 @@ pub struct TorchPolicy {
     action_dim: usize,
     input_width: usize,
     noise_len: usize,
-    rng: ChaCha8Rng,
-    noise: Vec<f32>,
+    noise: NoiseStream,
 }
 
 impl TorchPolicy {
@@ -40,13 +38,7 @@ impl TorchPolicy {
     /// (a process-wide setting in libtorch).
     pub fn from_model(m: &Model, seed: u64, threads: usize) -> Result<Self, TorchError> {
         let c = &m.config;
-        if c.input_width() != 36 || c.action_dim != 6 {
-            return Err(TorchError::Unsupported(format!(
-                "input width {}, action width {}; the policy needs 36 -> 6",
-                c.input_width(),
-                c.action_dim
-            )));
-        }
+        io::check_paper_shape(c)?;
         if !(1..=64).contains(&threads) {
             return Err(TorchError::Option(format!("threads = {threads} (1..=64)")));
         }
@@ -64,8 +56,7 @@ impl TorchPolicy {
             action_dim: c.action_dim,
             input_width: c.input_width(),
             noise_len: c.noise_len(),
-            rng: noise_rng(seed),
-            noise: vec![0.0; c.noise_len()],
+            noise: NoiseStream::new(seed, c.noise_len()),
         })
     }
 
@@ -76,14 +67,13 @@ impl TorchPolicy {
 
     /// Restarts the noise stream.
     pub fn reseed(&mut self, seed: u64) {
-        self.rng = noise_rng(seed);
+        self.noise.reseed(seed);
     }
 
     /// One action from the seeded noise stream.
     pub fn act_slice(&mut self, obs: &[f32]) -> Result<Vec<f32>, TorchError> {
         let mut noise = std::mem::take(&mut self.noise);
-        fill_standard_normal(&mut self.rng, &mut noise);
-        let r = self.act_with_noise(obs, &noise, None);
+        let r = self.act_with_noise(obs, noise.draw(), None);
         self.noise = noise;
         r
     }
@@ -96,23 +86,9 @@ impl TorchPolicy {
         noise: &[f32],
         mut trace: Option<&mut Vec<Vec<f32>>>,
     ) -> Result<Vec<f32>, TorchError> {
-        if obs.len() != self.input_width {
-            return Err(TorchError::Input(format!(
-                "observation has {} values, the model takes {}",
-                obs.len(),
-                self.input_width
-            )));
-        }
-        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
-            return Err(TorchError::Input(format!("observation value {i} is {} (not finite)", obs[i])));
-        }
-        if noise.len() != self.noise_len {
-            return Err(TorchError::Input(format!(
-                "noise has {} values, the sampler needs {}",
-                noise.len(),
-                self.noise_len
-            )));
-        }
+        io::check_observation(obs, self.input_width)?;
+        // Not `self.noise.len()`: `act_slice` lends the stream out while it runs.
+        io::check_noise_len(noise, self.noise_len)?;
         let a = self.action_dim;
         let x = self.norm.as_ref().map_or_else(|| obs.to_vec(), |n| n.input(obs));
         let denorm = |y: Vec<f32>| match &self.norm {
@@ -137,15 +113,13 @@ impl TorchPolicy {
             to_vec(&y)
         })?;
         let y = denorm(y);
-        if y.iter().any(|v| !v.is_finite()) {
-            return Err(TorchError::NonFinite(y));
-        }
+        io::check_finite(&y)?;
         Ok(y)
     }
 }
 
 fn to_vec(t: &Tensor) -> Result<Vec<f32>, TorchError> {
-    Vec::<f32>::try_from(&t.flatten(0, -1)).map_err(|e| TorchError::Torch(e.to_string()))
+    Vec::<f32>::try_from(&t.flatten(0, -1)).map_err(crate::torch)
 }
 
 impl Policy for TorchPolicy {
@@ -155,33 +129,15 @@ impl Policy for TorchPolicy {
 
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
         let y = self.act_slice(input)?;
-        let mut out = [0.0f32; 6];
-        if y.len() != out.len() {
-            return Err(PluginError::Failed(format!("model action width {} is not 6", y.len())));
-        }
-        out.copy_from_slice(&y);
-        Ok(out)
+        Ok(io::policy_action::<crate::TorchEngineError>(&y)?)
     }
 }
 
 /// Builds `torch` policies.
 pub struct TorchFactory;
 
-const PARAMS: &[ParamSpec] = &[
-    ParamSpec::path(
-        "model",
-        None,
-        "Weights: a safetensors file; its config is the JSON file of the same name beside it (df3.safetensors -> df3.json), else the file's metadata.",
-    ),
-    ParamSpec::integer(
-        "seed",
-        0,
-        0.0,
-        9.007_199_254_740_992e15,
-        "Seed of the sampling noise (ChaCha8, Box-Muller).",
-    ),
-    ParamSpec::integer("threads", 1, 1.0, 64.0, "libtorch intra-op threads (process-wide)."),
-];
+const THREADS: Param<i64> = backend::params::threads(64.0, "libtorch intra-op threads (process-wide).");
+const PARAMS: &[ParamSpec] = &[backend::params::MODEL.spec(), backend::params::SEED.spec(), THREADS.spec()];
 
 impl PolicyFactory for TorchFactory {
     fn name(&self) -> &str {
@@ -197,14 +153,13 @@ impl PolicyFactory for TorchFactory {
     }
 
     fn create(&self, params: &Params) -> Result<Box<dyn Policy>, PluginError> {
-        let path = params.text("model");
-        if path.is_empty() {
-            return Err(TorchError::Option("`model` (a safetensors path) is required".into()).into());
-        }
-        let seed = params.integer("seed");
-        let seed =
-            u64::try_from(seed).map_err(|_| TorchError::Option(format!("seed = {seed} (must be >= 0)")))?;
-        let threads = params.integer("threads").max(1) as usize;
-        Ok(Box::new(TorchPolicy::load(Path::new(path), seed, threads)?))
+        let path = backend::params::model_path::<crate::TorchEngineError>(
+            params,
+            backend::params::MODEL,
+            "a safetensors path",
+        )?;
+        let seed = backend::params::seed::<crate::TorchEngineError>(params)?;
+        let threads = backend::params::thread_count::<crate::TorchEngineError>(params, THREADS)?;
+        Ok(Box::new(TorchPolicy::load(path, seed, threads)?))
     }
 }

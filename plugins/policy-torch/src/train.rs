@@ -207,7 +207,7 @@ pub struct TrainOutcome {
 }
 
 fn f64_of(t: &Tensor) -> Result<f64, TorchError> {
-    f64::try_from(t).map_err(|e| TorchError::Torch(e.to_string()))
+    f64::try_from(t).map_err(crate::torch)
 }
 
 /// Trains a model. `on_step` sees every step and `on_epoch` every finished epoch.
@@ -271,7 +271,7 @@ pub fn train(
         let stats = |t: &Tensor| -> Result<(Vec<f32>, Vec<f32>), TorchError> {
             let m = t.mean_dim(0, false, Kind::Float);
             let s = t.std_dim(0, false, false).clamp_min(1e-6);
-            let v = |t: &Tensor| Vec::<f32>::try_from(t).map_err(|e| TorchError::Torch(e.to_string()));
+            let v = |t: &Tensor| Vec::<f32>::try_from(t).map_err(crate::torch);
             Ok((v(&m)?, v(&s)?))
         };
         let (om, os) = stats(&x_tr)?;
@@ -295,7 +295,7 @@ pub fn train(
 
     let vs = VarStore::new(Device::Cpu);
     let net = TorchNet::new(&vs.root(), c);
-    let mut opt = nn::Adam::default().build(&vs, cfg.lr).map_err(|e| TorchError::Torch(e.to_string()))?;
+    let mut opt = nn::Adam::default().build(&vs, cfg.lr).map_err(crate::torch)?;
     let validate = |net: &TorchNet| -> Result<Option<f64>, TorchError> {
         if n_val_used == 0 {
             return Ok(None);
@@ -346,7 +346,7 @@ pub fn train(
             opt.backward_step(&loss);
             let l = f64_of(&loss)?;
             if !l.is_finite() {
-                return Err(TorchError::NonFinite(vec![l as f32]));
+                return Err(crate::TorchEngineError::NonFiniteLoss(l).into());
             }
             sum += l;
             step += 1;
