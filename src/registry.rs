@@ -25,8 +25,8 @@ pub fn registry() -> (Registry, Vec<PluginError>) {
     (r, errors)
 }
 
-/// Whether `source` is logged for the first time: every worker builds its own registry, and
-/// one line per library is enough.
+/// Whether `source` is logged for the first time: a process may build the registry more than
+/// once (the optimiser per evaluation), and one line per library is enough.
 fn first_time(source: &str) -> bool {
     static SEEN: Mutex<BTreeSet<String>> = Mutex::new(BTreeSet::new());
     SEEN.lock().map_or(true, |mut s| s.insert(source.to_string()))

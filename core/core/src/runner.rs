@@ -1,5 +1,6 @@
 //! The one trial runner: trials of one or more loaded tasks on worker threads, each worker with
-//! its own registry and executor, every finished trial handed to a sink as it ends.
+//! its own executor built from one registry shared by all (made once per run), every finished
+//! trial handed to a sink as it ends.
 //!
 //! `tacdiff run` and `tacdiff experiment` both go through [`run_trials`], so they count, seed and
 //! report trials the same way: trial `k` of a task runs the world from `seed` and the policy
@@ -77,29 +78,40 @@ pub enum RunnerError {
     Panicked,
 }
 
-/// Builds the executor of `task` on a fresh registry with the task's plugin libraries loaded.
+/// Builds the executor of `task` from the run's registry, plus the task's plugin libraries when
+/// it names any (those go into a copy: the factories are shared, the libraries stay loaded).
 fn build(
     task: &LoadedTask,
-    registry_factory: &(dyn Fn() -> Registry + Sync),
+    base: &Registry,
     record_trace: bool,
     sink: &dyn TrialSink,
 ) -> Result<Executor, RunnerError> {
-    let mut registry = registry_factory();
-    for lib in &task.spec.plugins {
-        let path = crate::tree::load::relative(&task.path, lib);
-        registry
-            .load(&path)
-            .map_err(|e| RunnerError::Plugin { path: path.display().to_string(), message: e.to_string() })?;
-    }
-    let mut exec = task.build_executor(&registry, record_trace)?;
-    sink.prepare(&mut exec, &registry).map_err(RunnerError::Prepare)?;
+    let with_libraries;
+    let registry = if task.spec.plugins.is_empty() {
+        base
+    } else {
+        let mut r = base.clone();
+        for lib in &task.spec.plugins {
+            let path = crate::tree::load::relative(&task.path, lib);
+            r.load(&path).map_err(|e| RunnerError::Plugin {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+        }
+        with_libraries = r;
+        &with_libraries
+    };
+    let mut exec = task.build_executor(registry, record_trace)?;
+    sink.prepare(&mut exec, registry).map_err(RunnerError::Prepare)?;
     Ok(exec)
 }
 
 /// Runs `jobs` over `workers` threads. Jobs are taken in order, so a worker that runs jobs of
 /// one task back to back keeps its executor; a job of another task rebuilds it (give the jobs
-/// grouped by task). The first setup error stops the run and is returned; trials that could not
-/// start go to [`TrialSink::failed`] and the run goes on.
+/// grouped by task). `registry_factory` is called once, before the workers start, and the
+/// registry it makes is shared by them (factories are `Send + Sync`). The first setup error stops
+/// the run and is returned; trials that could not start go to [`TrialSink::failed`] and the run
+/// goes on.
 pub fn run_trials(
     tasks: &[&LoadedTask],
     registry_factory: &(dyn Fn() -> Registry + Sync),
@@ -108,6 +120,7 @@ pub fn run_trials(
     record_trace: bool,
     sink: &dyn TrialSink,
 ) -> Result<(), RunnerError> {
+    let registry = registry_factory();
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let worker = || -> Result<(), RunnerError> {
@@ -125,7 +138,7 @@ pub fn run_trials(
             if current.as_ref().map(|(t, _)| *t) != Some(job.task) {
                 // Drop the old executor (its simulator) before building the next.
                 drop(current.take());
-                match build(task, registry_factory, record_trace, sink) {
+                match build(task, &registry, record_trace, sink) {
                     Ok(e) => current = Some((job.task, e)),
                     Err(e) => {
                         stop.store(true, Ordering::Relaxed);
