@@ -59,7 +59,7 @@ struct Probe(Arc<std::sync::Mutex<Vec<(f64, f32, f32)>>>);
 impl Policy for Probe {
     fn reset(&mut self, _seed: u64) {}
     fn act(&mut self, _input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
-        Err(PluginError::Failed("the executor calls act_at".into()))
+        Err(PluginError::failed("the executor calls act_at"))
     }
     fn act_at(&mut self, _input: &PolicyInput, c: &PolicyContext) -> Result<PolicyOutput, PluginError> {
         if let Ok(mut v) = self.0.lock() {

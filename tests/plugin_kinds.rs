@@ -159,7 +159,13 @@ fn a_press_that_times_out_fails_the_tree() {
 fn a_driver_error_ends_the_trial_with_its_message() {
     let out = run(&doc_task("fault", |t| t), &["driver.params.max_speed_m_s=0.01"]);
     match &out.reason {
-        EndReason::Error(m) => assert!(m.contains("driver fault") && m.contains("speed monitor"), "{m}"),
+        EndReason::Error(e) => {
+            // Classified without reading the text: the driver failed, its own error kept.
+            assert_eq!(e.component, tacdiff_core::executor::Component::Driver, "{e:?}");
+            assert!(e.cause().is_some(), "{e:?}");
+            let m = out.reason.to_string();
+            assert!(m.contains("driver fault") && m.contains("speed monitor"), "{m}");
+        }
         other => panic!("expected a driver fault, got {other:?}"),
     }
 }

@@ -10,7 +10,7 @@ use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 use tacdiff_core::driver::LinkReport;
 use tacdiff_core::executor::{EndReason, Executor, Trace, TrialOutcome};
-use tacdiff_core::plugin::Registry;
+use tacdiff_core::plugin::{PluginError, Registry};
 use tacdiff_core::runner::{TrialError, TrialJob, TrialSink};
 use tacdiff_core::stop::StopRequest;
 use tacdiff_core::task::LoadedTask;
@@ -226,7 +226,7 @@ impl RunSink<'_> {
 }
 
 impl TrialSink for RunSink<'_> {
-    fn prepare(&self, exec: &mut Executor, _registry: &Registry) -> Result<(), String> {
+    fn prepare(&self, exec: &mut Executor, _registry: &Registry) -> Result<(), PluginError> {
         exec.set_stop_request(self.stop.clone());
         Ok(())
     }

@@ -75,7 +75,10 @@ mod tests {
             EndReason::TimeLimit,
             EndReason::TreeFailed,
             EndReason::TreeEndedShort,
-            EndReason::Error("policy: NaN".into()),
+            EndReason::Error(tacdiff_core::executor::ComponentError::message(
+                tacdiff_core::executor::Component::Policy,
+                "policy: NaN",
+            )),
         ] {
             let from_run = reason(&r);
             let from_text = reason_from_text(&r.to_string());

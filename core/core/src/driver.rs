@@ -1,8 +1,8 @@
 //! The robot-driver plugin kind: the real Franka, a simulated Panda, or anything that reads a
 //! state and takes joint torques every 1 ms.
 
+use crate::error::PluginError;
 use crate::params::{ParamSpec, Params};
-use crate::plugin::PluginError;
 use crate::robot::{RobotModel, RobotState};
 use crate::spatial::{JointVector, Pose};
 use crate::stop::StopRequest;

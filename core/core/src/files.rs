@@ -6,7 +6,7 @@
 //! would block forever and reading `/dev/zero` would fill memory.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Cap on YAML and script files [bytes]: 16 MiB, far above any hand-written file.
 pub const TEXT_FILE_MAX_BYTES: u64 = 16 << 20;
@@ -141,4 +141,10 @@ mod tests {
         assert_eq!(e.as_deref(), Some("is not UTF-8 text (invalid byte at offset 1)"));
         let _ = std::fs::remove_file(&p);
     }
+}
+
+/// `name` relative to the folder of `base` (a task, tree or parameter file naming another file).
+pub fn relative(base: &Path, name: &str) -> PathBuf {
+    let p = Path::new(name);
+    if p.is_absolute() { p.to_path_buf() } else { base.parent().unwrap_or(Path::new(".")).join(p) }
 }

@@ -1,8 +1,8 @@
 //! The filter plugin kind: turns the policy's low-rate output F_df into the 1 kHz feed-forward
 //! wrench F_ff (the paper's Section III-D).
 
+use crate::error::PluginError;
 use crate::params::{ParamSpec, Params};
-use crate::plugin::PluginError;
 use crate::spatial::Wrench;
 
 /// A feed-forward filter, stepped once per 1 ms control tick.

@@ -20,6 +20,7 @@ pub use nalgebra;
 pub mod control_law;
 pub mod delay;
 pub mod diag;
+pub mod error;
 pub mod executor;
 pub mod files;
 pub mod runner;

@@ -1,9 +1,9 @@
 //! The policy plugin kind: maps the current and previous observation to a feed-forward wrench
 //! F_df (the diffusion model, or the expert exposed the same way).
 
+use crate::error::PluginError;
 use crate::observation::{POSE_LEN, PolicyInput};
 use crate::params::{ParamSpec, Params};
-use crate::plugin::PluginError;
 
 /// A policy's output: the feed-forward wrench F_df [N, Nm], as f32 (what models produce).
 pub type PolicyOutput = [f32; 6];

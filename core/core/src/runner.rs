@@ -5,6 +5,7 @@
 //! report trials the same way: trial `k` of a task runs the world from `seed` and the policy
 //! from `policy_seed` ([`Executor::run_trial_seeded`]).
 
+use crate::error::{Chain, PluginError};
 use crate::executor::{Executor, TrialOutcome};
 use crate::plugin::Registry;
 use crate::task::LoadedTask;
@@ -45,7 +46,7 @@ pub trait TrialSink: Sync {
     /// Called once for each executor a worker builds, before its first trial (to attach what
     /// the task file does not say, such as `collect`'s equivalent-action reference). An error
     /// stops the run.
-    fn prepare(&self, _exec: &mut Executor, _registry: &Registry) -> Result<(), String> {
+    fn prepare(&self, _exec: &mut Executor, _registry: &Registry) -> Result<(), PluginError> {
         Ok(())
     }
     /// Trial `job` (an index into the jobs) ended. `exec` is the executor that ran it (its trace,
@@ -69,9 +70,9 @@ pub enum RunnerError {
     /// A task's executor could not be built.
     #[error("{0}")]
     Build(#[from] crate::diag::Diagnostics),
-    /// The sink could not prepare an executor.
-    #[error("{0}")]
-    Prepare(String),
+    /// The sink could not prepare an executor (build what it attaches).
+    #[error("{}", Chain(.0))]
+    Prepare(#[source] PluginError),
     /// A worker thread panicked.
     #[error("a worker thread panicked")]
     Panicked,
@@ -86,7 +87,7 @@ fn build(
 ) -> Result<Executor, RunnerError> {
     let mut registry = registry_factory();
     for lib in &task.spec.plugins {
-        let path = crate::tree::load::relative(&task.path, lib);
+        let path = crate::files::relative(&task.path, lib);
         registry
             .load(&path)
             .map_err(|e| RunnerError::Plugin { path: path.display().to_string(), message: e.to_string() })?;

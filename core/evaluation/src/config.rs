@@ -256,7 +256,7 @@ fn check(cfg: &ExperimentConfig) -> Diagnostics {
         }
         for (j, s) in p.set.iter().enumerate() {
             if let Err(m) = Override::parse(s) {
-                d.push(map.error(&format!("policies[{i}].set[{j}]"), m));
+                d.push(map.error(&format!("policies[{i}].set[{j}]"), m.to_string()));
             }
         }
     }

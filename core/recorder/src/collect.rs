@@ -17,7 +17,7 @@ use tacdiff_core::executor::DisturbanceSpec;
 use tacdiff_core::executor::{Executor, Trace, TrialOutcome};
 use tacdiff_core::observation::Observation;
 use tacdiff_core::params::{ExprContext, Params};
-use tacdiff_core::plugin::Registry;
+use tacdiff_core::plugin::{PluginError, Registry};
 use tacdiff_core::primitive::TickContext;
 use tacdiff_core::robot::RobotState;
 use tacdiff_core::runner::{TrialError, TrialJob, TrialSink, run_trials};
@@ -231,16 +231,17 @@ struct CollectSink<'a> {
 }
 
 impl TrialSink for CollectSink<'_> {
-    fn prepare(&self, exec: &mut Executor, registry: &Registry) -> std::result::Result<(), String> {
+    fn prepare(&self, exec: &mut Executor, registry: &Registry) -> std::result::Result<(), PluginError> {
         if let Some(d) = self.disturbance {
             exec.set_disturbance(d.clone());
         }
         let Some(eq) = self.equivalent else { return Ok(()) };
-        let reference = registry
-            .primitive(&eq.primitive)
-            .ok_or_else(|| format!("no primitive `{}`", eq.primitive))
-            .and_then(|f| f.create(&eq.params).map_err(|e| format!("{}: {e}", eq.primitive)))
-            .map_err(|m| format!("equivalent reference: {m}"))?;
+        let factory = registry.primitive(&eq.primitive).ok_or_else(|| {
+            PluginError::failed(format!("equivalent reference: no primitive `{}`", eq.primitive))
+        })?;
+        let reference = factory
+            .create(&eq.params)
+            .map_err(|e| PluginError::with_context(format!("equivalent reference: {}", eq.primitive), e))?;
         exec.set_equivalent_reference(reference);
         Ok(())
     }

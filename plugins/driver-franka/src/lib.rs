@@ -65,7 +65,7 @@ impl DriverFactory for FrankaDriverFactory {
 
     fn create(&self, params: &Params, _context: &DriverContext) -> Result<Box<dyn RobotDriver>, PluginError> {
         let config = FrankaConfig::from_params(params).map_err(PluginError::Params)?;
-        let driver = FrankaDriver::connect(&config).map_err(|e| PluginError::Failed(e.to_string()))?;
+        let driver = FrankaDriver::connect(&config).map_err(PluginError::from_cause)?;
         Ok(Box::new(driver))
     }
 }

@@ -96,8 +96,7 @@ impl DriverFactory for MujocoDriverFactory {
         let path = object_path(params, context)?;
         let object = ObjectSpec::from_file(&path).map_err(|e| PluginError::Params(e.to_string()))?;
         let config = DriverConfig::from_params(params);
-        let driver = MujocoDriver::new(object, context.hole, config)
-            .map_err(|e| PluginError::Failed(e.to_string()))?;
+        let driver = MujocoDriver::new(object, context.hole, config).map_err(PluginError::from_cause)?;
         Ok(Box::new(driver))
     }
 }

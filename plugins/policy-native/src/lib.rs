@@ -60,7 +60,7 @@ impl From<NativeError> for PluginError {
             NativeError::Option(_) | NativeError::Model(_) | NativeError::Unsupported(_) => {
                 PluginError::Params(e.to_string())
             }
-            _ => PluginError::Failed(e.to_string()),
+            _ => PluginError::from_cause(e),
         }
     }
 }
@@ -260,10 +260,9 @@ impl Policy for NativePolicy {
 
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
         if self.layout.has_extra_inputs() {
-            return Err(PluginError::Failed(
+            return Err(PluginError::failed(
                 "the model takes inputs beside the paper's 36 (trained with --clock, --pose or \
-                 --no-internal-wrench): call act_at"
-                    .into(),
+                 --no-internal-wrench): call act_at",
             ));
         }
         self.act_inputs(input)
@@ -285,7 +284,7 @@ impl NativePolicy {
         let y = self.act_slice(input)?;
         let mut out = [0.0f32; 6];
         if y.len() != out.len() {
-            return Err(PluginError::Failed(format!("model action width {} is not 6", y.len())));
+            return Err(PluginError::failed(format!("model action width {} is not 6", y.len())));
         }
         out.copy_from_slice(y);
         Ok(out)

@@ -71,7 +71,7 @@ impl From<OnnxError> for PluginError {
                 PluginError::Params(e.to_string())
             }
             OnnxError::Library(_) => PluginError::Load { path: "onnxruntime".into(), reason: e.to_string() },
-            _ => PluginError::Failed(e.to_string()),
+            _ => PluginError::from_cause(e),
         }
     }
 }

@@ -77,7 +77,7 @@ impl From<RemoteError> for PluginError {
     fn from(e: RemoteError) -> Self {
         match e {
             RemoteError::Address { .. } | RemoteError::Socket { .. } => PluginError::Params(e.to_string()),
-            _ => PluginError::Failed(e.to_string()),
+            _ => PluginError::from_cause(e),
         }
     }
 }

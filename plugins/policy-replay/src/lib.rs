@@ -67,7 +67,7 @@ impl ActionColumn {
         match s {
             "equivalent" => Ok(Self::Equivalent),
             "feed_forward" => Ok(Self::FeedForward),
-            other => Err(PluginError::Failed(format!("action `{other}` (equivalent or feed_forward)"))),
+            other => Err(PluginError::failed(format!("action `{other}` (equivalent or feed_forward)"))),
         }
     }
 }
@@ -82,14 +82,14 @@ struct Track {
 fn track(frames: &EpisodeFrames, column: ActionColumn, from: &str, dir: &Path) -> Result<Track, PluginError> {
     let e = frames.episode_index;
     let start = frames.primitive.iter().position(|p| p == from).ok_or_else(|| {
-        PluginError::Failed(format!("{}: episode {e} has no frame of primitive `{from}`", dir.display()))
+        PluginError::failed(format!("{}: episode {e} has no frame of primitive `{from}`", dir.display()))
     })?;
     let col = match column {
         ActionColumn::Equivalent => &frames.equivalent,
         ActionColumn::FeedForward => &frames.action,
     };
     if col.len() != frames.state.len() {
-        return Err(PluginError::Failed(format!(
+        return Err(PluginError::failed(format!(
             "{}: episode {e}: {} actions for {} frames",
             dir.display(),
             col.len(),
@@ -118,13 +118,13 @@ impl ReplayPolicy {
         p.fill_defaults(PARAMS);
         let dir = Path::new(p.text("dataset"));
         if dir.as_os_str().is_empty() {
-            return Err(PluginError::Failed("`dataset` (a dataset folder) is required".into()));
+            return Err(PluginError::failed("`dataset` (a dataset folder) is required"));
         }
         let column = ActionColumn::parse(p.text("action"))?;
         let from = p.text("from_primitive").to_string();
-        let summary = read_summary(dir).map_err(|e| PluginError::Failed(e.to_string()))?;
+        let summary = read_summary(dir).map_err(PluginError::from_cause)?;
         if column == ActionColumn::Equivalent && summary.equivalent.is_none() {
-            return Err(PluginError::Failed(format!(
+            return Err(PluginError::failed(format!(
                 "{}: action equivalent, but the dataset has no `action.equivalent` column \
                  (collect it with `tacdiff collect --equivalent-for TREE`)",
                 dir.display()
@@ -133,7 +133,7 @@ impl ReplayPolicy {
         let rate = p.scalar("rate_hz");
         let step = summary.fps as f64 / rate;
         let read = |e: u64| -> Result<Track, PluginError> {
-            let f = read_episode(dir, e).map_err(|e| PluginError::Failed(e.to_string()))?;
+            let f = read_episode(dir, e).map_err(PluginError::from_cause)?;
             track(&f, column, &from, dir)
         };
         let episode = p.integer("episode");
@@ -143,7 +143,7 @@ impl ReplayPolicy {
         } else {
             for e in &summary.episodes {
                 let seed = e.seed.ok_or_else(|| {
-                    PluginError::Failed(format!(
+                    PluginError::failed(format!(
                         "{}: episode {} lists no seed; name the episode (`episode`)",
                         dir.display(),
                         e.episode_index
@@ -177,12 +177,12 @@ impl Policy for ReplayPolicy {
 
     fn act(&mut self, _input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
         if let Err(m) = &self.current {
-            return Err(PluginError::Failed(m.clone()));
+            return Err(PluginError::failed(m.clone()));
         }
-        let track = self.selected().ok_or_else(|| PluginError::Failed("no episode selected".into()))?;
+        let track = self.selected().ok_or_else(|| PluginError::failed("no episode selected"))?;
         let k = (self.calls as f64 * self.step).round() as usize;
         let a = track.actions.get(k).copied().ok_or_else(|| {
-            PluginError::Failed(format!(
+            PluginError::failed(format!(
                 "episode {} holds {} frames after the hand-over; call {} asked for frame {k}",
                 track.episode,
                 track.actions.len(),

@@ -59,7 +59,7 @@ impl From<TorchError> for PluginError {
             TorchError::Option(_) | TorchError::Model(_) | TorchError::Unsupported(_) => {
                 PluginError::Params(e.to_string())
             }
-            _ => PluginError::Failed(e.to_string()),
+            _ => PluginError::from_cause(e),
         }
     }
 }

@@ -157,7 +157,7 @@ impl Policy for TorchPolicy {
         let y = self.act_slice(input)?;
         let mut out = [0.0f32; 6];
         if y.len() != out.len() {
-            return Err(PluginError::Failed(format!("model action width {} is not 6", y.len())));
+            return Err(PluginError::failed(format!("model action width {} is not 6", y.len())));
         }
         out.copy_from_slice(&y);
         Ok(out)

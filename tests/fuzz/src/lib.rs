@@ -206,8 +206,8 @@ fn script_primitive(engine: &tacdiff_core::script::ScriptEngine, data: &[u8]) ->
     use tacdiff_core::command::Command;
     use tacdiff_core::observation::Observation;
     use tacdiff_core::primitive::{Primitive, TickContext};
+    use tacdiff_core::primitive::{ScriptPrimitive, ScriptPrimitiveSpec};
     use tacdiff_core::robot::RobotState;
-    use tacdiff_core::script::{ScriptPrimitive, ScriptPrimitiveSpec};
     use tacdiff_core::spatial::Pose;
 
     let root = scratch()?;

@@ -1,5 +1,7 @@
 //! Why a trial ended: one typed reason, shared by every runner and report.
 
+use super::component_error::ComponentError;
+use crate::error::Chain;
 use crate::safety::{Fault, Violation};
 use serde::Serialize;
 use std::fmt;
@@ -20,8 +22,8 @@ pub enum EndReason {
     SafetyStop(Violation),
     /// A watchdog fired or the world left physical bounds: the executor stopped the motion.
     Fault(Fault),
-    /// A primitive, script, policy, filter or the driver failed; the message says which.
-    Error(String),
+    /// A primitive, script, policy, filter or the driver failed: which one, and its error.
+    Error(ComponentError),
 }
 
 impl EndReason {
@@ -40,7 +42,7 @@ impl fmt::Display for EndReason {
             EndReason::TreeEndedShort => f.write_str("tree ended short of the goal"),
             EndReason::SafetyStop(v) => write!(f, "safety stop: {v}"),
             EndReason::Fault(x) => write!(f, "fault: {x}"),
-            EndReason::Error(m) => write!(f, "error: {m}"),
+            EndReason::Error(e) => write!(f, "error: {}", Chain(e)),
         }
     }
 }

@@ -11,6 +11,7 @@
 //! torques. A trip, a fault or an error inside the trial starts the one defined stop (hold the
 //! pose, ramp the feed-forward to zero), after which the trial ends with the named reason.
 
+mod component_error;
 mod disturbance;
 mod end;
 mod policy_runner;
@@ -19,6 +20,7 @@ mod slot;
 mod trace;
 mod transitions;
 
+pub use component_error::{Component, ComponentError};
 pub use disturbance::DisturbanceSpec;
 pub use end::{EndContext, EndReason};
 pub use policy_runner::{PolicyStop, PolicyTiming, RealtimePolicy, VirtualPolicy};
@@ -221,10 +223,13 @@ fn policy_stop_reason(stop: PolicyStop, period_s: f64, time_s: f64) -> EndReason
             bound: 0.0,
             time_s,
         }),
-        PolicyStop::BadInput => {
-            EndReason::Error("observation is not finite; the policy was not called".into())
+        PolicyStop::BadInput => EndReason::Error(ComponentError::message(
+            Component::Policy,
+            "observation is not finite; the policy was not called",
+        )),
+        PolicyStop::Failed(e) => {
+            EndReason::Error(ComponentError::caused(Component::Policy, Some("policy"), e))
         }
-        PolicyStop::Failed(e) => EndReason::Error(format!("policy: {e}")),
     }
 }
 
@@ -375,11 +380,11 @@ impl Executor {
         let simulated = self.driver.info().simulated;
         let mut early_end = None;
         if simulated && self.policy_needs_real_time {
-            early_end = Some(EndReason::Error(
+            early_end = Some(EndReason::Error(ComponentError::message(
+                Component::Policy,
                 "the policy backend runs in real time only (beside a real robot driver, such as \
-                 franka); this task's driver is simulated"
-                    .into(),
-            ));
+                 franka); this task's driver is simulated",
+            )));
         } else if simulated {
             // Virtual time: the policy answers on its own thread, behind the inference deadline.
             if self.worker.is_none()
@@ -387,7 +392,10 @@ impl Executor {
             {
                 self.worker = PolicyWorker::start(p);
                 if self.worker.is_none() {
-                    early_end = Some(EndReason::Error("the policy's thread could not be started".into()));
+                    early_end = Some(EndReason::Error(ComponentError::message(
+                        Component::Policy,
+                        "the policy's thread could not be started",
+                    )));
                 }
             }
             if let Some(w) = self.worker.as_mut() {
@@ -488,10 +496,10 @@ impl Executor {
                         break;
                     }
                     Ok(false) => {}
-                    Err(message) => {
+                    Err(e) => {
                         Self::begin_stop(
                             &mut self.loop_state,
-                            EndReason::Fault(Fault::Condition { message }),
+                            EndReason::Fault(Fault::Condition { message: e.to_string() }),
                         );
                         continue;
                     }
@@ -544,10 +552,10 @@ impl Executor {
         })
     }
 
-    fn extra_condition_holds(&mut self) -> Result<bool, String> {
+    fn extra_condition_holds(&mut self) -> Result<bool, crate::script::ScriptError> {
         match self.success_condition.as_mut() {
             None => Ok(true),
-            Some(c) => c.check().map_err(|e| e.to_string()),
+            Some(c) => c.check(),
         }
     }
 
@@ -652,7 +660,7 @@ impl Executor {
                         ls.command = Command::hold(pose);
                     }
                 }
-                Err(d) => Self::begin_stop(ls, EndReason::Error(d.to_string())),
+                Err(e) => Self::begin_stop(ls, EndReason::Error(node_end(e))),
             }
         }
         if ls.stop.is_none() {
@@ -684,8 +692,8 @@ impl Executor {
                     } else if let Some(w) = self.worker.as_mut() {
                         ls.virtual_policy.tick(w, ls.inference_deadline, time_s, &input, &context)
                     } else {
-                        Err(PolicyStop::Failed(crate::plugin::PluginError::Failed(
-                            "a primitive asked for the policy, but the task names none".into(),
+                        Err(PolicyStop::Failed(crate::error::PluginError::failed(
+                            "a primitive asked for the policy, but the task names none",
                         )))
                     };
                     match target {
@@ -694,7 +702,14 @@ impl Executor {
                             ls.policy_output = t;
                             match self.filter.step(&t) {
                                 Ok(ff) => ls.feed_forward = ff,
-                                Err(e) => Self::begin_stop(ls, EndReason::Error(format!("filter: {e}"))),
+                                Err(e) => Self::begin_stop(
+                                    ls,
+                                    EndReason::Error(ComponentError::caused(
+                                        Component::Filter,
+                                        Some("filter"),
+                                        e,
+                                    )),
+                                ),
                             }
                         }
                     }
@@ -801,7 +816,14 @@ impl Executor {
                     Err(e) => {
                         // A reference that cannot say its command ends the trial; its row holds
                         // NaN, so a dataset never holds a made-up a_eq.
-                        Self::begin_stop(ls, EndReason::Error(format!("equivalent reference: {e}")));
+                        Self::begin_stop(
+                            ls,
+                            EndReason::Error(ComponentError::caused(
+                                Component::EquivalentReference,
+                                Some("equivalent reference"),
+                                e,
+                            )),
+                        );
                         Some([f64::NAN; 6])
                     }
                 }
@@ -855,6 +877,18 @@ fn node_location(n: &crate::tree::NodeDef) -> String {
 fn driver_end(e: DriverError) -> EndReason {
     match e {
         DriverError::Robot(reason) => EndReason::Fault(Fault::Robot { reason }),
-        other => EndReason::Error(other.to_string()),
+        other => EndReason::Error(ComponentError::caused(Component::Driver, None, other)),
     }
+}
+
+/// How a tree leaf's error ends a trial: naming the leaf's kind and label, the located error
+/// kept as the cause.
+fn node_end(e: crate::tree::NodeError) -> ComponentError {
+    let component = match e.leaf {
+        crate::tree::FailedLeaf::Primitive => Component::Primitive,
+        crate::tree::FailedLeaf::Script => Component::Script,
+        crate::tree::FailedLeaf::Condition => Component::Condition,
+    };
+    let name = e.label.clone();
+    ComponentError::caused(component, None, e).named(name)
 }

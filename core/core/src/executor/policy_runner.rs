@@ -224,15 +224,11 @@ impl RealtimePolicy {
         max_age_ticks: u64,
     ) -> Result<Wrench, PolicyStop> {
         if self.handle.is_none() {
-            return Err(PolicyStop::Failed(PluginError::Failed(
-                "the policy thread could not be started".into(),
-            )));
+            return Err(PolicyStop::Failed(PluginError::failed("the policy thread could not be started")));
         }
         if self.failed.load(Ordering::Acquire) {
             let e = self.error.try_lock().ok().and_then(|g| g.clone());
-            return Err(PolicyStop::Failed(
-                e.unwrap_or_else(|| PluginError::Failed("policy thread failed".into())),
-            ));
+            return Err(PolicyStop::Failed(e.unwrap_or_else(|| PluginError::failed("policy thread failed"))));
         }
         let mut slot = [0.0f32; RT_INPUT_LEN];
         slot[..36].copy_from_slice(input);

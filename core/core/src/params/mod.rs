@@ -362,7 +362,7 @@ mod undeclared_tests {
         assert_eq!(ok.ok(), Some(8.0));
         let bad = create_checked(&p, || Ok(p.scalar("forse_n") + p.vector::<3>("force_n")[0]));
         match bad {
-            Err(PluginError::Failed(m)) => {
+            Err(PluginError::Failed { context: m, .. }) => {
                 assert!(m.contains("forse_n") && m.contains("force_n"), "{m}");
             }
             other => panic!("{other:?}"),

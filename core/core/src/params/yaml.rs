@@ -132,7 +132,7 @@ pub fn params_from_yaml(
         };
         match check(spec, v) {
             Ok(ParamValue::Text(t)) if spec.kind == ParamKind::Path => {
-                let resolved = crate::tree::load::relative(map.file(), &t);
+                let resolved = crate::files::relative(map.file(), &t);
                 values.insert(name.to_string(), ParamValue::Text(resolved.to_string_lossy().into_owned()));
             }
             Ok(pv) => {

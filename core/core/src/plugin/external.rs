@@ -165,7 +165,7 @@ pub(super) fn read_error(
 }
 
 pub(super) fn status_error(status: i32, msg: String) -> PluginError {
-    if status == STATUS_PANIC { PluginError::Panicked(msg) } else { PluginError::Failed(msg) }
+    if status == STATUS_PANIC { PluginError::Panicked(msg) } else { PluginError::failed(msg) }
 }
 
 fn create_instance(
@@ -180,7 +180,7 @@ fn create_instance(
     if status != STATUS_OK || out.is_null() {
         let msg = read_error(last_error, std::ptr::null_mut());
         return Err(match status_error(status, msg) {
-            PluginError::Failed(m) => PluginError::Params(m),
+            PluginError::Failed { context: m, source: None } => PluginError::Params(m),
             e => e,
         });
     }

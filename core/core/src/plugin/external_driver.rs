@@ -58,7 +58,7 @@ impl DriverFactory for ExternalDriverFactory {
         let status = unsafe { (vt.create)(vals.as_ptr(), vals.len(), &ctx, &mut instance) };
         if status != STATUS_OK || instance.is_null() {
             return Err(match status_error(status, read_error(vt.last_error, std::ptr::null_mut())) {
-                PluginError::Failed(m) => PluginError::Params(m),
+                PluginError::Failed { context: m, source: None } => PluginError::Params(m),
                 e => e,
             });
         }
@@ -85,13 +85,13 @@ impl DriverFactory for ExternalDriverFactory {
         }
         let limits_ok = info.torque_limit.iter().all(|l| l.is_finite() && *l >= 0.0);
         if !(info.period_s.is_finite() && info.period_s > 0.0 && info.period_s <= 1.0) {
-            return Err(PluginError::Failed(format!(
+            return Err(PluginError::failed(format!(
                 "its info gives the control period {} s; expected a period in (0, 1] s",
                 info.period_s
             )));
         }
         if !(limits_ok && info.torque_rate_limit.is_finite() && info.torque_rate_limit > 0.0) {
-            return Err(PluginError::Failed(format!(
+            return Err(PluginError::failed(format!(
                 "its info gives torque limits {:?} Nm and a rate limit of {} Nm/s; expected finite, \
                  non-negative limits and a positive rate",
                 info.torque_limit, info.torque_rate_limit

@@ -56,7 +56,7 @@ impl PrimitiveFactory for ExternalPrimitiveFactory {
         let status = unsafe { (vt.create)(vals.as_ptr(), vals.len(), &mut instance) };
         if status != STATUS_OK || instance.is_null() {
             return Err(match status_error(status, read_error(vt.last_error, std::ptr::null_mut())) {
-                PluginError::Failed(m) => PluginError::Params(m),
+                PluginError::Failed { context: m, source: None } => PluginError::Params(m),
                 e => e,
             });
         }
@@ -124,7 +124,7 @@ fn from_abi(c: &PrimitiveCommand, cmd: &mut Command) -> Result<(), PluginError> 
         FEED_FORWARD_WRENCH => FeedForward::Wrench(Wrench::from_column_slice(&c.wrench)),
         FEED_FORWARD_POLICY => FeedForward::Policy,
         other => {
-            return Err(PluginError::Failed(format!("its command has the unknown feed_forward {other}")));
+            return Err(PluginError::failed(format!("its command has the unknown feed_forward {other}")));
         }
     };
     cmd.pose = pose(&c.position_m, &c.orientation);
@@ -173,7 +173,7 @@ impl Primitive for ExternalPrimitive {
             s if s == PrimitiveStatus::Running as u32 => Ok(Status::Running),
             s if s == PrimitiveStatus::Success as u32 => Ok(Status::Success),
             s if s == PrimitiveStatus::Failure as u32 => Ok(Status::Failure),
-            other => Err(PluginError::Failed(format!("its tick returned the unknown status {other}"))),
+            other => Err(PluginError::failed(format!("its tick returned the unknown status {other}"))),
         }
     }
 

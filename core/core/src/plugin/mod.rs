@@ -13,41 +13,7 @@ pub use external_driver::ExternalDriverFactory;
 pub use external_primitive::ExternalPrimitiveFactory;
 pub use registry::{PluginEntry, PluginKind, PluginSource, Registry, discoverable};
 
-use thiserror::Error;
-
-/// A plugin failed.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum PluginError {
-    /// Parameters were rejected when building the plugin.
-    #[error("invalid parameters: {0}")]
-    Params(String),
-    /// The plugin reported an error while running.
-    #[error("{0}")]
-    Failed(String),
-    /// The plugin panicked; the panic was caught at the boundary.
-    #[error("plugin panicked: {0}")]
-    Panicked(String),
-    /// An external library could not be loaded.
-    #[error("cannot load plugin {path}: {reason}")]
-    Load {
-        /// The library path.
-        path: String,
-        /// Why.
-        reason: String,
-    },
-    /// An external library was built against another ABI version.
-    #[error(
-        "plugin {path} was built for tacdiff plugin API version {found}, this tacdiff speaks version {expected}; rebuild it against tacdiff-abi {expected}"
-    )]
-    VersionMismatch {
-        /// The library path.
-        path: String,
-        /// The version the library reports.
-        found: u32,
-        /// The host's version.
-        expected: u32,
-    },
-}
+pub use crate::error::PluginError;
 
 /// Builds a plugin with [`contain`], then refuses it if it read parameters it did not declare
 /// (a plugin bug that would otherwise run on NaN, 0 or "").
@@ -61,7 +27,7 @@ pub fn create_checked<T>(
     if missed.is_empty() {
         Ok(built)
     } else {
-        Err(PluginError::Failed(format!(
+        Err(PluginError::failed(format!(
             "read parameters it does not declare (or of another type): {}; this is a bug in the plugin",
             missed.join(", ")
         )))

@@ -11,9 +11,9 @@
 //! ```
 
 use crate::driver::{DriverError, DriverInfo, RobotDriver, TrialSetup};
+use crate::error::PluginError;
 use crate::filter::Filter;
 use crate::observation::PolicyInput;
-use crate::plugin::PluginError;
 use crate::policy::{Policy, PolicyContext, PolicyOutput};
 use crate::robot::{RobotModel, RobotState};
 use crate::spatial::{JointVector, Wrench};

@@ -1,16 +1,14 @@
-//! Rhai scripting: tree conditions (`depth() > 0.028`), parameter expressions and primitives
-//! written as scripts.
+//! Rhai scripting: tree conditions (`depth() > 0.028`), parameter expressions and the engine
+//! that primitives written as scripts ([`crate::primitive::ScriptPrimitive`]) run on.
 //!
 //! Scripts are compiled once, when a tree is built. Every evaluation is bounded (operations, call
 //! depth, string, array and map sizes, expression depth), so a runaway script stops its task with
 //! an error naming the file and line instead of hanging the 1 kHz loop.
 
 mod condition;
-mod primitive;
 mod signals;
 
 pub use condition::Condition;
-pub use primitive::{ScriptPrimitive, ScriptPrimitiveSpec};
 pub use signals::{SIGNAL_DOCS, SignalValues, Signals};
 
 use rhai::{Engine, EvalAltResult, Position};

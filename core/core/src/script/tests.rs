@@ -3,7 +3,7 @@
 use super::*;
 use crate::command::{Command, FeedForward};
 use crate::observation::Observation;
-use crate::primitive::{Primitive, Status, TickContext};
+use crate::primitive::{Primitive, ScriptPrimitive, ScriptPrimitiveSpec, Status, TickContext};
 use crate::robot::RobotState;
 use crate::spatial::Pose;
 
@@ -27,7 +27,7 @@ fn script_file(body: &str) -> PathBuf {
     p
 }
 
-fn tick_script(p: &mut ScriptPrimitive) -> Result<(Status, Command), crate::plugin::PluginError> {
+fn tick_script(p: &mut ScriptPrimitive) -> Result<(Status, Command), crate::error::PluginError> {
     let state = RobotState::default();
     let obs = Observation::default();
     let hole = Pose::identity();

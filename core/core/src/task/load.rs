@@ -5,11 +5,12 @@ use super::spec::TaskSpec;
 use crate::diag::{Diagnostic, Diagnostics, SourceMap, file_error, yaml_error};
 use crate::driver::DriverContext;
 use crate::executor::{Executor, ExecutorConfig, PolicyTiming};
+use crate::files::relative;
 use crate::params::{ExprContext, Params, params_from_yaml};
 use crate::plugin::{PluginKind, Registry, create_checked};
 use crate::script::{Condition, ScriptEngine, ScriptLimits, ScriptOrigin, Signals};
 use crate::spatial::Pose;
-use crate::tree::load::{NodeKind, relative};
+use crate::tree::load::NodeKind;
 use crate::tree::{TreeDef, TreeRuntime, load_tree};
 use nalgebra::{Translation3, UnitQuaternion};
 use serde_yaml::Value;
@@ -25,14 +26,19 @@ pub struct Override {
     pub value: String,
 }
 
+/// A `--set` argument that is not `KEY=VALUE`.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("`{0}`: expected KEY=VALUE, for example `policy.rate_hz=141.8`")]
+pub struct OverrideError(pub String);
+
 impl Override {
     /// Parses `key=value`.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> Result<Self, OverrideError> {
         match s.split_once('=') {
             Some((k, v)) if !k.trim().is_empty() => {
                 Ok(Self { key: k.trim().to_string(), value: v.to_string() })
             }
-            _ => Err(format!("`{s}`: expected KEY=VALUE, for example `policy.rate_hz=141.8`")),
+            _ => Err(OverrideError(s.to_string())),
         }
     }
 }

@@ -416,8 +416,5 @@ impl Loader<'_> {
     }
 }
 
-/// `name` relative to the folder of `base`.
-pub fn relative(base: &Path, name: &str) -> PathBuf {
-    let p = Path::new(name);
-    if p.is_absolute() { p.to_path_buf() } else { base.parent().unwrap_or(Path::new(".")).join(p) }
-}
+/// Kept here for the paths that name it; the helper lives in [`crate::files`].
+pub use crate::files::relative;

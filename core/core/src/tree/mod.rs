@@ -3,11 +3,13 @@
 
 pub mod dot;
 pub mod load;
+mod node_error;
 pub mod runtime;
 pub mod spec;
 mod status_log;
 
 pub use load::{NodeDef, NodeKind, TreeDef, load_tree};
+pub use node_error::{FailedLeaf, NodeError};
 pub use runtime::{TreeRuntime, TreeTick};
 pub use status_log::StatusChange;
 

@@ -14,14 +14,17 @@
 //!   clones a small vector.
 
 use super::load::{NodeKind, TreeDef};
+use super::node_error::{FailedLeaf, NodeError};
 use super::spec::ParallelPolicy;
 use super::status_log::{StatusChange, StatusLog};
 use crate::command::Command;
-use crate::diag::{Diagnostic, Diagnostics};
+use crate::diag::Diagnostics;
+use crate::error::{Cause, Chain};
 use crate::plugin::{PluginKind, Registry, contain, create_checked};
-use crate::primitive::{Primitive, Status, TickContext};
-use crate::script::{Condition, ScriptEngine, ScriptPrimitive, ScriptPrimitiveSpec};
+use crate::primitive::{Primitive, ScriptPrimitive, ScriptPrimitiveSpec, Status, TickContext};
+use crate::script::{Condition, ScriptEngine};
 use bonsai_bt::{ActionArgs, BT, Behavior, Event, UpdateArgs};
+use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug)]
 enum LeafKind {
@@ -63,7 +66,7 @@ pub struct TreeRuntime {
     cycle: u64,
     finished: Option<Status>,
     writer: Option<u32>,
-    error: Option<Diagnostic>,
+    error: Option<NodeError>,
     statuses: StatusLog,
 }
 
@@ -310,7 +313,7 @@ impl TreeRuntime {
 
     /// One cycle. On a primitive or script error the tree stops with that error (located at
     /// the node that failed).
-    pub fn tick(&mut self, ctx: &TickContext<'_>, command: &mut Command) -> Result<TreeTick, Diagnostic> {
+    pub fn tick(&mut self, ctx: &TickContext<'_>, command: &mut Command) -> Result<TreeTick, NodeError> {
         self.statuses.begin_cycle();
         if let Some(status) = self.finished {
             return Ok(TreeTick { status, wrote_command: false });
@@ -390,10 +393,16 @@ impl TreeRuntime {
         result.map_or(Status::Failure, |(s, _)| from_bonsai(s))
     }
 
-    fn fail(&mut self, id: usize, msg: String) -> Status {
+    fn fail(&mut self, id: usize, msg: String, source: Option<Cause>) -> Status {
         if self.error.is_none() {
             let n = &self.def.nodes[self.leaves[id].node];
-            self.error = Some(n.source.error(&n.path, msg));
+            let leaf = match n.kind {
+                NodeKind::Script { .. } => FailedLeaf::Script,
+                NodeKind::Condition { .. } => FailedLeaf::Condition,
+                _ => FailedLeaf::Primitive,
+            };
+            self.error =
+                Some(NodeError { at: n.source.error(&n.path, msg), leaf, label: n.label.clone(), source });
         }
         Status::Failure
     }
@@ -415,7 +424,11 @@ impl TreeRuntime {
                     let p = &mut self.primitives[i];
                     if let Err(e) = contain(|| p.start(ctx)) {
                         let label = self.def.nodes[self.leaves[id].node].label.clone();
-                        return self.fail(id, format!("`{label}` failed to start: {e}"));
+                        return self.fail(
+                            id,
+                            format!("`{label}` failed to start: {}", Chain(&e)),
+                            Some(Arc::new(e)),
+                        );
                     }
                 }
                 LeafKind::Segment(s) | LeafKind::Timeout(s, _) | LeafKind::Retry(s, _) => {
@@ -437,14 +450,15 @@ impl TreeRuntime {
                     }
                     Err(e) => {
                         let label = self.def.nodes[self.leaves[id].node].label.clone();
-                        return self.fail(id, format!("`{label}` failed: {e}"));
+                        return self.fail(id, format!("`{label}` failed: {}", Chain(&e)), Some(Arc::new(e)));
                     }
                 }
             }
             LeafKind::Condition(i) => match self.conditions[i].check() {
                 Ok(true) => Status::Success,
                 Ok(false) => Status::Failure,
-                Err(e) => return self.fail(id, e.message),
+                // The script's message is the whole error; it is shown at the node.
+                Err(e) => return self.fail(id, e.message, None),
             },
             LeafKind::Segment(s) => self.tick_segment(s, ctx, command),
             LeafKind::Timeout(s, secs) => {

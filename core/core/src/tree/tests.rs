@@ -24,12 +24,12 @@ struct Probe {
 impl Primitive for Probe {
     fn start(&mut self, _: &TickContext<'_>) -> Result<(), PluginError> {
         self.count = 0;
-        self.log.lock().map_err(|_| PluginError::Failed("log".into()))?.push(format!("{} start", self.name));
+        self.log.lock().map_err(|_| PluginError::failed("log"))?.push(format!("{} start", self.name));
         Ok(())
     }
     fn tick(&mut self, _: &TickContext<'_>, _: &mut Command) -> Result<Status, PluginError> {
         self.count += 1;
-        self.log.lock().map_err(|_| PluginError::Failed("log".into()))?.push(format!("{} tick", self.name));
+        self.log.lock().map_err(|_| PluginError::failed("log"))?.push(format!("{} tick", self.name));
         Ok(if self.ticks >= 0 && self.count >= self.ticks {
             if self.succeed { Status::Success } else { Status::Failure }
         } else {

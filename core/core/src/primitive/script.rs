@@ -13,10 +13,10 @@
 //! Script primitives allocate (Rhai maps and arrays) on every tick: they are for prototyping a
 //! skill; a compiled primitive is the real-time version of the same idea.
 
-use super::{ScriptEngine, ScriptError, ScriptOrigin};
+use super::{Primitive, Status, TickContext};
 use crate::command::{Command, FeedForward};
-use crate::plugin::PluginError;
-use crate::primitive::{Primitive, Status, TickContext};
+use crate::error::PluginError;
+use crate::script::{ScriptEngine, ScriptError, ScriptOrigin};
 use crate::spatial::{Pose, damping_for, diagonal6};
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use rhai::{AST, Dynamic, FnAccess, Map, Scope};
@@ -182,7 +182,7 @@ impl ScriptPrimitive {
 }
 
 fn script_err(e: ScriptError) -> PluginError {
-    PluginError::Failed(e.to_string())
+    PluginError::from_cause(e)
 }
 
 impl Primitive for ScriptPrimitive {

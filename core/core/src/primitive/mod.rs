@@ -1,10 +1,14 @@
 //! The primitive plugin kind: the leaves of a tree that move the robot (approach, contact,
 //! wiggle, push-insert, policy-insert, scripted primitives).
 
+mod script;
+
+pub use script::{ScriptPrimitive, ScriptPrimitiveSpec};
+
 use crate::command::Command;
+use crate::error::PluginError;
 use crate::observation::Observation;
 use crate::params::{ParamSpec, Params};
-use crate::plugin::PluginError;
 use crate::robot::RobotState;
 use crate::spatial::Pose;
 
