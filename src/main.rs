@@ -41,8 +41,23 @@ fn main() -> ExitCode {
     match commands::dispatch(cli.command) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            print_error(&e);
             ExitCode::from(1)
+        }
+    }
+}
+
+/// `error: ...`, then one `  caused by: ...` line for each cause the message does not already
+/// show (errors that print their cause inline keep it as their source too).
+fn print_error(e: &anyhow::Error) {
+    let mut shown = e.to_string();
+    eprintln!("error: {shown}");
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !shown.contains(&text) {
+            eprintln!("  caused by: {text}");
+            shown.push('\n');
+            shown.push_str(&text);
         }
     }
 }
