@@ -47,17 +47,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// `error: ...`, then one `  caused by: ...` line for each cause the message does not already
-/// show (errors that print their cause inline keep it as their source too).
+/// `error: outer: inner: root` on one line, as `{:#}` would print it, but without repeating a
+/// cause that an error already shows in its own message (many do, and keep it as the source).
 fn print_error(e: &anyhow::Error) {
-    let mut shown = e.to_string();
-    eprintln!("error: {shown}");
-    for cause in e.chain().skip(1) {
-        let text = cause.to_string();
-        if !shown.contains(&text) {
-            eprintln!("  caused by: {text}");
-            shown.push('\n');
-            shown.push_str(&text);
-        }
-    }
+    eprintln!("error: {}", tacdiff_core::error::Chain(e.as_ref()));
 }

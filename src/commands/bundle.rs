@@ -8,6 +8,7 @@
 //! it comes from, instead of the loader's bare "cannot open shared object file"), and points
 //! ONNX Runtime, which is loaded at run time, at the bundle's copy.
 
+use anyhow::Context;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -59,8 +60,8 @@ fn is_system(path: &Path) -> bool {
 
 /// The shared libraries mapped into this process that do not belong to the system, from
 /// `/proc/self/maps`: what the loader actually resolved, not guessed file names.
-fn loaded_libraries() -> Result<Vec<PathBuf>, String> {
-    let maps = fs::read_to_string("/proc/self/maps").map_err(|e| format!("/proc/self/maps: {e}"))?;
+fn loaded_libraries() -> anyhow::Result<Vec<PathBuf>> {
+    let maps = fs::read_to_string("/proc/self/maps").map_err(|e| anyhow::anyhow!("/proc/self/maps: {e}"))?;
     let exe = std::env::current_exe().ok();
     let mut out: Vec<PathBuf> = Vec::new();
     for line in maps.lines() {
@@ -78,11 +79,13 @@ fn loaded_libraries() -> Result<Vec<PathBuf>, String> {
 }
 
 /// A hard link when DIR is on the same file system (instant, no space), else a copy.
-fn place(from: &Path, to: &Path) -> Result<(), String> {
+fn place(from: &Path, to: &Path) -> anyhow::Result<()> {
     if fs::hard_link(from, to).is_ok() {
         return Ok(());
     }
-    fs::copy(from, to).map(|_| ()).map_err(|e| format!("copying {} to {}: {e}", from.display(), to.display()))
+    fs::copy(from, to)
+        .map(|_| ())
+        .map_err(|e| anyhow::anyhow!("copying {} to {}: {e}", from.display(), to.display()))
 }
 
 fn launcher() -> String {
@@ -118,21 +121,21 @@ exec "$lib/tacdiff" "$@"
 }
 
 /// Writes the bundle into `out` (refusing a non-empty folder unless `force`).
-pub fn run(out: &Path, force: bool) -> Result<ExitCode, String> {
+pub fn run(out: &Path, force: bool) -> anyhow::Result<ExitCode> {
     if out.exists() && fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(true) {
         if !force {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "{} exists and is not empty; pick another folder or pass --force to replace a bundle there",
                 out.display()
             ));
         }
         if !out.join(MANIFEST).is_file() {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "{} is not a tacdiff bundle (no {MANIFEST}); not replacing it",
                 out.display()
             ));
         }
-        fs::remove_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+        fs::remove_dir_all(out).with_context(|| out.display().to_string())?;
     }
     let mut libs = loaded_libraries()?;
     // ONNX Runtime is opened only when an ONNX policy is made; bundle the one the policy would use.
@@ -148,8 +151,8 @@ pub fn run(out: &Path, force: bool) -> Result<ExitCode, String> {
         ),
     }
     let native = out.join(NATIVE_DIR);
-    fs::create_dir_all(&native).map_err(|e| format!("{}: {e}", native.display()))?;
-    let exe = std::env::current_exe().map_err(|e| format!("the running binary: {e}"))?;
+    fs::create_dir_all(&native).with_context(|| native.display().to_string())?;
+    let exe = std::env::current_exe().map_err(|e| anyhow::anyhow!("the running binary: {e}"))?;
     place(&exe, &out.join(LIB_DIR).join("tacdiff"))?;
     let mut manifest = String::new();
     let mut bytes = fs::metadata(&exe).map(|m| m.len()).unwrap_or(0);
@@ -157,7 +160,7 @@ pub fn run(out: &Path, force: bool) -> Result<ExitCode, String> {
     for lib in &libs {
         let Some(name) = lib.file_name().and_then(|n| n.to_str()).map(str::to_string) else { continue };
         if names.contains(&name) {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "two loaded libraries are named {name}; cannot flatten them into one folder"
             ));
         }
@@ -166,17 +169,17 @@ pub fn run(out: &Path, force: bool) -> Result<ExitCode, String> {
         manifest.push_str(&format!("{name}\t{}\n", source_of(&name)));
         names.push(name);
     }
-    fs::write(out.join(MANIFEST), manifest).map_err(|e| format!("{MANIFEST}: {e}"))?;
+    fs::write(out.join(MANIFEST), manifest).map_err(|e| anyhow::anyhow!("{MANIFEST}: {e}"))?;
     let bin = out.join("bin");
-    fs::create_dir_all(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
+    fs::create_dir_all(&bin).with_context(|| bin.display().to_string())?;
     let launcher_path = bin.join("tacdiff");
-    let mut f = fs::File::create(&launcher_path).map_err(|e| format!("{}: {e}", launcher_path.display()))?;
-    f.write_all(launcher().as_bytes()).map_err(|e| format!("{}: {e}", launcher_path.display()))?;
+    let mut f = fs::File::create(&launcher_path).with_context(|| launcher_path.display().to_string())?;
+    f.write_all(launcher().as_bytes()).with_context(|| launcher_path.display().to_string())?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         fs::set_permissions(&launcher_path, fs::Permissions::from_mode(0o755))
-            .map_err(|e| format!("{}: {e}", launcher_path.display()))?;
+            .with_context(|| launcher_path.display().to_string())?;
     }
     println!(
         "bundle in {}: the binary and {} native libraries, {:.0} MB (hard links where the file system allows)",

@@ -29,7 +29,7 @@ pub fn size_text(bytes: u64) -> String {
     }
 }
 
-pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
+pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
     let (task, registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
         Err(code) => return Ok(code),
@@ -38,7 +38,7 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
         None => None,
         Some(tree) => Some(
             tacdiff_recorder::equivalent_reference(tree, &registry, &task.spec.vars)
-                .map_err(|e| format!("--equivalent-for: {e}"))?,
+                .map_err(|e| anyhow::anyhow!("--equivalent-for: {e}"))?,
         ),
     };
     if let Some(e) = &equivalent {
@@ -52,7 +52,7 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
     }
     if let Some(d) = &args.disturbance {
         if let Some(unknown) = d.skip.iter().find(|n| registry.primitive(n).is_none()) {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "--disturb-skip: no primitive `{unknown}` (known: {})",
                 registry.names(tacdiff_core::plugin::PluginKind::Primitive).join(", ")
             ));
@@ -71,7 +71,7 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
     }
     super::outputs::check_dir(&args.out, "--out")?;
     if args.restart {
-        let removed = tacdiff_recorder::remove_dataset(&args.out).map_err(|e| e.to_string())?;
+        let removed = tacdiff_recorder::remove_dataset(&args.out)?;
         if removed > 0 {
             eprintln!(
                 "--restart: deleted the dataset in {} ({removed} files: data, metadata and staged episodes)",
@@ -107,7 +107,7 @@ pub fn run(args: CollectArgs) -> Result<ExitCode, String> {
     };
     let result = collect(&task, || crate::registry::registry().0, &args.out, &options, &mut on_progress);
     bar.finish_and_clear();
-    let s = result.map_err(|e| e.to_string())?;
+    let s = result?;
     let t = &s.totals;
     for p in &s.resume.removed {
         eprintln!(

@@ -6,17 +6,17 @@ use std::process::ExitCode;
 use tacdiff_recorder::{plot_episode, read_summary};
 
 /// `tacdiff dataset plot DIR --episode K [-o out.png]`.
-pub fn plot(dir: &Path, episode: u64, out: Option<&Path>) -> Result<ExitCode, String> {
+pub fn plot(dir: &Path, episode: u64, out: Option<&Path>) -> anyhow::Result<ExitCode> {
     let png = out.map_or_else(|| PathBuf::from(format!("episode-{episode}.png")), Path::to_path_buf);
     super::outputs::check_file(&png, "-o")?;
-    plot_episode(dir, episode, &png).map_err(|e| e.to_string())?;
+    plot_episode(dir, episode, &png)?;
     println!("{}", png.display());
     Ok(ExitCode::SUCCESS)
 }
 
 /// `tacdiff dataset info DIR [--json] [--episodes]`.
-pub fn info(dir: &Path, json: bool, list: bool) -> Result<ExitCode, String> {
-    let s = read_summary(dir).map_err(|e| e.to_string())?;
+pub fn info(dir: &Path, json: bool, list: bool) -> anyhow::Result<ExitCode> {
+    let s = read_summary(dir)?;
     let n = s.episodes.len();
     let ok = s.successes();
     let rate = if n == 0 { 0.0 } else { ok as f64 / n as f64 };

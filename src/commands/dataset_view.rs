@@ -1,6 +1,7 @@
 //! `tacdiff dataset view`: one episode as a Rerun recording.
 
 use super::rerun::{Scratch, Sink, convert, find_python};
+use anyhow::Context;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use tacdiff_recorder::read_episode;
@@ -53,18 +54,18 @@ fn write_csv(path: &Path, f: &tacdiff_recorder::EpisodeFrames) -> std::io::Resul
 }
 
 /// `tacdiff dataset view DIR --episode K [--rerun FILE.rrd | --rerun-connect ADDR]`.
-pub fn view(dir: &Path, episode: u64, sink: &Sink) -> Result<std::process::ExitCode, String> {
+pub fn view(dir: &Path, episode: u64, sink: &Sink) -> anyhow::Result<std::process::ExitCode> {
     if let Sink::File(p) = sink {
         super::outputs::check_file(p, "--rerun")?;
     }
     let python = find_python()?;
-    let frames = read_episode(dir, episode).map_err(|e| e.to_string())?;
+    let frames = read_episode(dir, episode)?;
     if frames.time_s.is_empty() {
-        return Err(format!("{}: episode {episode} has no frames", dir.display()));
+        return Err(anyhow::anyhow!("{}: episode {episode} has no frames", dir.display()));
     }
     let scratch = Scratch::new(&format!("episode-{episode}"))?;
     let csv: PathBuf = scratch.0.join("episode.csv");
-    write_csv(&csv, &frames).map_err(|e| format!("{}: {e}", csv.display()))?;
+    write_csv(&csv, &frames).with_context(|| csv.display().to_string())?;
     let name =
         dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
     let outcome = if frames.success { "success" } else { "failure" };

@@ -10,7 +10,7 @@ use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
 const NAMES: [&str; 6] = ["F_x [N]", "F_y [N]", "F_z [N]", "tau_x [Nm]", "tau_y [Nm]", "tau_z [Nm]"];
 
 /// Parses 36 comma-separated values, or gives the default resting contact.
-fn observation(obs: Option<&str>) -> Result<Vec<f32>, String> {
+fn observation(obs: Option<&str>) -> anyhow::Result<Vec<f32>> {
     let Some(text) = obs else {
         // Pushing on the lip: F_ext z = -8 N now and 6 ticks ago, nothing else.
         let mut x = vec![0.0f32; 36];
@@ -20,10 +20,13 @@ fn observation(obs: Option<&str>) -> Result<Vec<f32>, String> {
     };
     let x: Vec<f32> = text
         .split(',')
-        .map(|v| v.trim().parse::<f32>().map_err(|_| format!("--obs: `{v}` is not a number")))
+        .map(|v| v.trim().parse::<f32>().map_err(|_| anyhow::anyhow!("--obs: `{v}` is not a number")))
         .collect::<Result<_, _>>()?;
     if x.len() != 36 {
-        return Err(format!("--obs needs 36 values (current then previous observation), got {}", x.len()));
+        return Err(anyhow::anyhow!(
+            "--obs needs 36 values (current then previous observation), got {}",
+            x.len()
+        ));
     }
     Ok(x)
 }
@@ -35,9 +38,9 @@ pub fn plot_denoise(
     samples: usize,
     seed: u64,
     out: &Path,
-) -> Result<ExitCode, String> {
+) -> anyhow::Result<ExitCode> {
     if samples == 0 || samples > 50 {
-        return Err(format!("--samples {samples}: draw 1 to 50"));
+        return Err(anyhow::anyhow!("--samples {samples}: draw 1 to 50"));
     }
     let x = observation(obs)?;
     super::outputs::check_file(out, "-o")?;
@@ -50,11 +53,11 @@ pub fn plot_denoise(
         let mut noise = vec![0.0f32; m.config.noise_len()];
         fill_standard_normal(&mut rng, &mut noise);
         let mut trace = vec![noise[..m.config.action_dim].to_vec()];
-        m.sample(&schedule, &x, &noise, Some(&mut trace)).map_err(|e| e.to_string())?;
+        m.sample(&schedule, &x, &noise, Some(&mut trace))?;
         traces.push(trace);
     }
     tacdiff_recorder::register_font()?;
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", out.display());
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", out.display());
     let root = BitMapBackend::new(out, (1500, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let title = format!(

@@ -14,10 +14,10 @@ pub struct ExperimentArgs {
 }
 
 /// Invalid input prints its `FILE:LINE:COL` lines and exits 2; the rest is an error message.
-fn fail(e: EvalError) -> Result<ExitCode, String> {
+fn fail(e: EvalError) -> anyhow::Result<ExitCode> {
     match e {
         EvalError::Invalid(d) => Ok(super::report(&d)),
-        other => Err(other.to_string()),
+        other => Err(other.into()),
     }
 }
 
@@ -38,15 +38,15 @@ fn bar(len: u64) -> ProgressBar {
     bar
 }
 
-fn outputs(dir: &Path, meta: &tacdiff_evaluation::Meta) -> Result<(), String> {
-    report::write_outputs(dir, meta).map_err(|e| e.to_string())?;
+fn outputs(dir: &Path, meta: &tacdiff_evaluation::Meta) -> anyhow::Result<()> {
+    report::write_outputs(dir, meta)?;
     println!("wrote {0}/results.csv and {0}/report.md", dir.display());
     Ok(())
 }
 
-pub fn run(args: ExperimentArgs) -> Result<ExitCode, String> {
+pub fn run(args: ExperimentArgs) -> anyhow::Result<ExitCode> {
     let (Some(config), Some(out)) = (args.config, args.out) else {
-        return Err("give the config file and --out DIR".into());
+        return Err(anyhow::anyhow!("give the config file and --out DIR"));
     };
     let shard = match args.shard.as_deref().map(Shard::parse).transpose() {
         Ok(s) => s.unwrap_or(Shard::ALL),
@@ -108,9 +108,9 @@ pub fn run(args: ExperimentArgs) -> Result<ExitCode, String> {
     Ok(if s.errors.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
-pub fn merge(dirs: &[PathBuf], out: &Path, restart: bool) -> Result<ExitCode, String> {
+pub fn merge(dirs: &[PathBuf], out: &Path, restart: bool) -> anyhow::Result<ExitCode> {
     super::outputs::check_dir(out, "--out")?;
-    let meta = eval::merge(dirs, out, restart).map_err(|e| e.to_string())?;
+    let meta = eval::merge(dirs, out, restart)?;
     println!("merged {} folders of config {} into {}", dirs.len(), meta.config_hash, out.display());
     outputs(out, &meta)?;
     Ok(ExitCode::SUCCESS)

@@ -44,12 +44,9 @@ pub fn report(d: &Diagnostics) -> ExitCode {
 pub fn load_task_with(
     task: &std::path::Path,
     set: &[String],
-) -> Result<Result<(tacdiff_core::task::LoadedTask, tacdiff_core::plugin::Registry), ExitCode>, String> {
-    let overrides: Vec<tacdiff_core::task::Override> = set
-        .iter()
-        .map(|s| tacdiff_core::task::Override::parse(s))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
+) -> anyhow::Result<Result<(tacdiff_core::task::LoadedTask, tacdiff_core::plugin::Registry), ExitCode>> {
+    let overrides: Vec<tacdiff_core::task::Override> =
+        set.iter().map(|s| tacdiff_core::task::Override::parse(s)).collect::<Result<_, _>>()?;
     let (mut registry, errors) = crate::registry::registry();
     for e in errors {
         tracing::warn!("{e}");
@@ -82,11 +79,6 @@ pub fn load_task_with(
 
 /// Runs a subcommand; its error names the file, line and field where one is at fault.
 pub fn dispatch(cmd: Command) -> anyhow::Result<ExitCode> {
-    // The commands still report text; `main` prints the chain of whatever they return.
-    command(cmd).map_err(anyhow::Error::msg)
-}
-
-fn command(cmd: Command) -> Result<ExitCode, String> {
     match cmd {
         Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
         Command::Run { task, trials, seed, set, jobs, trace, json, rerun, rerun_connect, min_success } => {

@@ -20,12 +20,10 @@ fn released_dir() -> Option<PathBuf> {
 
 /// A model from a safetensors file (the project's) or an ONNX file (the released whole-sampler
 /// graphs, whose weights are read as native weights).
-pub fn load_model(path: &Path) -> Result<Model, String> {
+pub fn load_model(path: &Path) -> anyhow::Result<Model> {
     match path.extension().and_then(|e| e.to_str()) {
-        Some("onnx") => {
-            tacdiff_diffusion_model::onnx::import(path).map(|i| i.model).map_err(|e| e.to_string())
-        }
-        _ => Model::load(path).map_err(|e| e.to_string()),
+        Some("onnx") => Ok(tacdiff_diffusion_model::onnx::import(path)?.model),
+        _ => Ok(Model::load(path)?),
     }
 }
 
@@ -39,8 +37,8 @@ fn row_json(r: &BenchRow, calls: usize) -> serde_json::Value {
 }
 
 /// `tacdiff bench inference`.
-pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<ExitCode, String> {
-    let mut models = bench::random_df_models(&[1, 2, 3, 4], 7).map_err(|e| e.to_string())?;
+pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> anyhow::Result<ExitCode> {
+    let mut models = bench::random_df_models(&[1, 2, 3, 4], 7)?;
     let mut released: Vec<(String, PathBuf)> = Vec::new();
     match released_dir() {
         Some(d) => {
@@ -68,7 +66,7 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
         ]
     };
     eprintln!("timing {} models x {} variants, {seconds} s each ...", models.len(), variants.len());
-    let rows = bench::run(&models, &variants, seconds, 2).map_err(|e| e.to_string())?;
+    let rows = bench::run(&models, &variants, seconds, 2)?;
     let calls = models.first().map_or(58, |(_, m)| m.config.steps + m.config.extra_steps);
     // ONNX Runtime on the project's whole-sampler export of the same models (one session call
     // per action, the same 58 network calls), then libtorch on the same weights and noise
@@ -87,7 +85,7 @@ pub fn bench_inference(seconds: f64, json: bool, all_variants: bool) -> Result<E
             Ok(mut p) => {
                 let obs = bench::sample_observation(1);
                 let hidden = models.iter().find(|(n, _)| n == name).map_or(0, |(_, m)| m.config.hidden);
-                match rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string())) {
+                match rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(anyhow::Error::from)) {
                     Ok(r) => released_graph.push((name.clone(), hidden, r)),
                     Err(e) => eprintln!("note: {}: {e}", path.display()),
                 }
@@ -142,7 +140,7 @@ struct OtherRow {
 fn each(
     models: &[(String, Model)],
     backend: &str,
-    mut time: impl FnMut(&Model) -> Result<Rates, String>,
+    mut time: impl FnMut(&Model) -> anyhow::Result<Rates>,
 ) -> Vec<(String, usize, Rates)> {
     let mut out = Vec::new();
     for (name, m) in models {
@@ -158,23 +156,22 @@ fn each(
 }
 
 /// Actions per second of the torch backend on `m`: median, p10, p90.
-fn torch_rates(m: &Model, seconds: f64) -> Result<Rates, String> {
-    let mut p = tacdiff_policy_torch::TorchPolicy::from_model(m, 0, 1).map_err(|e| e.to_string())?;
+fn torch_rates(m: &Model, seconds: f64) -> anyhow::Result<Rates> {
+    let mut p = tacdiff_policy_torch::TorchPolicy::from_model(m, 0, 1)?;
     let obs = bench::sample_observation(1);
-    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string()))
+    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(anyhow::Error::from))
 }
 
 /// Actions per second of ONNX Runtime on the project's sampler export of `m`: median, p10, p90.
-fn onnx_rates(m: &Model, seconds: f64) -> Result<Rates, String> {
-    let mut p = tacdiff_policy_onnx::OnnxPolicy::from_model(m, &tacdiff_policy_onnx::OnnxOptions::default())
-        .map_err(|e| e.to_string())?;
+fn onnx_rates(m: &Model, seconds: f64) -> anyhow::Result<Rates> {
+    let mut p = tacdiff_policy_onnx::OnnxPolicy::from_model(m, &tacdiff_policy_onnx::OnnxOptions::default())?;
     let obs = bench::sample_observation(1);
-    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(|e| e.to_string()))
+    rates(seconds, || p.act_slice(&obs).map(|_| ()).map_err(anyhow::Error::from))
 }
 
 /// Times `act` one call at a time for `seconds` (after one warm-up call, at least 5 calls):
 /// median, p10 and p90 of the per-call rate, and the call count.
-fn rates(seconds: f64, mut act: impl FnMut() -> Result<(), String>) -> Result<Rates, String> {
+fn rates(seconds: f64, mut act: impl FnMut() -> anyhow::Result<()>) -> anyhow::Result<Rates> {
     act()?;
     let mut rates = Vec::new();
     let start = std::time::Instant::now();
@@ -189,16 +186,16 @@ fn rates(seconds: f64, mut act: impl FnMut() -> Result<(), String>) -> Result<Ra
 }
 
 /// One sampled action per call.
-type Sampler = dyn FnMut(&[f32]) -> Result<[f32; 6], String>;
+type Sampler = dyn FnMut(&[f32]) -> anyhow::Result<[f32; 6]>;
 
 /// `tacdiff model eval`.
-pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -> Result<ExitCode, String> {
+pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -> anyhow::Result<ExitCode> {
     if !["native", "onnx", "torch"].contains(&backend) {
-        return Err(format!("backend `{backend}` is unknown (available: native, onnx, torch)"));
+        return Err(anyhow::anyhow!("backend `{backend}` is unknown (available: native, onnx, torch)"));
     }
     let x: Vec<f32> = obs
         .split(',')
-        .map(|v| v.trim().parse::<f32>().map_err(|_| format!("--obs: `{v}` is not a number")))
+        .map(|v| v.trim().parse::<f32>().map_err(|_| anyhow::anyhow!("--obs: `{v}` is not a number")))
         .collect::<Result<_, _>>()?;
     // A model with extra inputs (clock, pose, no internal wrench) takes its own network input.
     let width = if model.extension().and_then(|e| e.to_str()) == Some("onnx") {
@@ -211,7 +208,7 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
         }
     };
     if x.len() != width {
-        return Err(if width == 36 {
+        return Err(anyhow::Error::msg(if width == 36 {
             format!("--obs needs 36 values (current then previous observation), got {}", x.len())
         } else {
             format!(
@@ -220,10 +217,10 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
                 width / 2,
                 x.len()
             )
-        });
+        }));
     }
     if samples == 0 {
-        return Err("--samples must be at least 1".into());
+        return Err(anyhow::anyhow!("--samples must be at least 1"));
     }
     // The onnx backend runs a released graph as it is (its noise is drawn inside the graph, so
     // the seed does not reproduce it) or the project's sampler export of a safetensors model.
@@ -233,24 +230,21 @@ pub fn eval(model: &Path, obs: &str, samples: usize, seed: u64, backend: &str) -
             tacdiff_policy_onnx::OnnxPolicy::load(model, &opts)
         } else {
             tacdiff_policy_onnx::OnnxPolicy::from_model(&load_model(model)?, &opts)
-        }
-        .map_err(|e| e.to_string())?;
-        Box::new(move |x: &[f32]| p.act_slice(x).map_err(|e| e.to_string()))
+        }?;
+        Box::new(move |x: &[f32]| Ok(p.act_slice(x)?))
     } else if backend == "torch" {
-        let mut p = tacdiff_policy_torch::TorchPolicy::from_model(&load_model(model)?, seed, 1)
-            .map_err(|e| e.to_string())?;
+        let mut p = tacdiff_policy_torch::TorchPolicy::from_model(&load_model(model)?, seed, 1)?;
         Box::new(move |x: &[f32]| {
-            let a = p.act_slice(x).map_err(|e| e.to_string())?;
+            let a = p.act_slice(x)?;
             let mut out = [0f32; 6];
             out.copy_from_slice(&a[..6]);
             Ok(out)
         })
     } else {
         let m = load_model(model)?;
-        let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })
-            .map_err(|e| e.to_string())?;
+        let mut p = NativePolicy::from_model(&m, NativeOptions { seed, ..NativeOptions::default() })?;
         Box::new(move |x: &[f32]| {
-            let a = p.act_slice(x).map_err(|e| e.to_string())?;
+            let a = p.act_slice(x)?;
             let mut out = [0f32; 6];
             out.copy_from_slice(&a[..6]);
             Ok(out)

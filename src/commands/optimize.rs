@@ -18,12 +18,12 @@ pub struct OptimizeArgs {
     pub out: Option<PathBuf>,
 }
 
-pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
+pub fn run(args: OptimizeArgs) -> anyhow::Result<ExitCode> {
     let (task, registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
         Err(code) => return Ok(code),
     };
-    let space = Space::for_task(&task).map_err(|e| e.to_string())?;
+    let space = Space::for_task(&task)?;
     eprintln!(
         "optimising {} parameters of `{}`: {}",
         space.dims.len(),
@@ -87,10 +87,10 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
         let mut lines = load_errors.clone();
         lines.dedup();
         lines.push(e.to_string());
-        lines.join("\nerror: ")
+        anyhow::Error::msg(lines.join("\nerror: "))
     })?;
     bar.finish_and_clear();
-    let yaml = values_yaml(&task, &space, &outcome.values).map_err(|e| e.to_string())?;
+    let yaml = values_yaml(&task, &space, &outcome.values)?;
     println!(
         "start: cost {:.4} ({}/{} successes); best: cost {:.4} ({}/{} successes)",
         outcome.start.cost,
@@ -113,7 +113,7 @@ pub fn run(args: OptimizeArgs) -> Result<ExitCode, String> {
     );
     match &args.out {
         Some(p) => {
-            let tuned: serde_yaml::Mapping = serde_yaml::from_str(&yaml).map_err(|e| e.to_string())?;
+            let tuned: serde_yaml::Mapping = serde_yaml::from_str(&yaml)?;
             let w = super::tuned::write(&task, &registry, &space.primitive, &tuned, p, &header)?;
             println!(
                 "wrote the task {} and its tree {} (`{}` tuned); run it with: tacdiff run {}",

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-pub fn run(json: bool, load: &[PathBuf]) -> Result<ExitCode, String> {
+pub fn run(json: bool, load: &[PathBuf]) -> anyhow::Result<ExitCode> {
     let (mut registry, errors) = crate::registry::registry();
     let mut load_failed = Vec::new();
     for lib in load {

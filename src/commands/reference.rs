@@ -87,7 +87,7 @@ pub fn markdown(registry: &Registry) -> String {
     out
 }
 
-pub fn run(json: bool, md: bool) -> Result<ExitCode, String> {
+pub fn run(json: bool, md: bool) -> anyhow::Result<ExitCode> {
     let (registry, _) = crate::registry::registry();
     if md {
         print!("{}", markdown(&registry));

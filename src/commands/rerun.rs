@@ -9,6 +9,7 @@
 //! `src/rerun/setup-rerun-sdk.sh` makes. All of it runs after the trial: the 1 kHz loop only fills
 //! its preallocated trace.
 
+use anyhow::Context;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -79,13 +80,13 @@ fn python_candidates() -> Vec<PathBuf> {
 
 /// The Python with `rerun-sdk`: TACDIFF_RERUN_PYTHON, else `.runtime/rerun/venv` under the
 /// current folder or the source tree. Checked before any trial runs.
-pub fn find_python() -> Result<PathBuf, String> {
+pub fn find_python() -> anyhow::Result<PathBuf> {
     let tried = python_candidates();
     if let Some(p) = tried.iter().find(|p| p.is_file()) {
         return Ok(p.clone());
     }
     let list: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
-    Err(format!(
+    Err(anyhow::anyhow!(
         "Rerun recordings need Rerun's Python SDK (rerun-sdk {SDK_VERSION}), and no Python for it was found \
          (tried {}); run `src/rerun/setup-rerun-sdk.sh` (or `.ci/setup`) in the tacdiff checkout, or set \
          TACDIFF_RERUN_PYTHON to a Python that has rerun-sdk",
@@ -105,9 +106,9 @@ pub struct Scratch(pub PathBuf);
 
 impl Scratch {
     /// Creates `tacdiff-rerun-PID-TAG` in the temporary folder.
-    pub fn new(tag: &str) -> Result<Self, String> {
+    pub fn new(tag: &str) -> anyhow::Result<Self> {
         let dir = std::env::temp_dir().join(format!("tacdiff-rerun-{}-{tag}", std::process::id()));
-        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
         Ok(Self(dir))
     }
 }
@@ -125,14 +126,14 @@ pub fn convert(
     meta: &serde_json::Value,
     sink: &Sink,
     scratch: &Scratch,
-) -> Result<String, String> {
+) -> anyhow::Result<String> {
     let meta_path = scratch.0.join("meta.json");
-    let text = serde_json::to_string(meta).map_err(|e| e.to_string())?;
-    std::fs::write(&meta_path, text).map_err(|e| format!("{}: {e}", meta_path.display()))?;
+    let text = serde_json::to_string(meta)?;
+    std::fs::write(&meta_path, text).with_context(|| meta_path.display().to_string())?;
     if let Sink::File(p) = sink
         && let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty())
     {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
     }
     let mut cmd = Command::new(python);
     cmd.arg("-").arg("--trace").arg(csv).arg("--meta").arg(&meta_path);
@@ -145,15 +146,15 @@ pub fn convert(
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| format!("cannot start {}: {e}", python.display()))?;
+        .map_err(|e| anyhow::anyhow!("cannot start {}: {e}", python.display()))?;
     if let Some(mut stdin) = child.stdin.take() {
-        stdin.write_all(SCRIPT.as_bytes()).map_err(|e| format!("{}: {e}", python.display()))?;
+        stdin.write_all(SCRIPT.as_bytes()).with_context(|| python.display().to_string())?;
     }
-    let out = child.wait_with_output().map_err(|e| format!("{}: {e}", python.display()))?;
+    let out = child.wait_with_output().with_context(|| python.display().to_string())?;
     let stderr = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() {
         let why = stderr.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("no message");
-        return Err(format!("the Rerun recording {} was not written: {why}", sink.describe()));
+        return Err(anyhow::anyhow!("the Rerun recording {} was not written: {why}", sink.describe()));
     }
     Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
 }

@@ -1,5 +1,6 @@
 //! `tacdiff run`.
 
+use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
 use std::ops::ControlFlow;
@@ -160,11 +161,10 @@ struct RerunJob<'a> {
 }
 
 impl RerunJob<'_> {
-    fn record(&self, seed: u64, o: &TrialOutcome, exec: &Executor, several: bool) -> Result<String, String> {
+    fn record(&self, seed: u64, o: &TrialOutcome, exec: &Executor, several: bool) -> anyhow::Result<String> {
         let scratch = super::rerun::Scratch::new(&seed.to_string())?;
         let trace = exec.trace();
-        let csv =
-            write_trace(&scratch.0, seed, trace).map_err(|e| format!("{}: {e}", scratch.0.display()))?;
+        let csv = write_trace(&scratch.0, seed, trace).with_context(|| scratch.0.display().to_string())?;
         let offset = self.task.hole.inverse() * o.judged_hole;
         let (t, r) = (offset.translation.vector, offset.rotation.scaled_axis());
         let name = self.task.spec.name.clone().unwrap_or_else(|| self.task.path.display().to_string());
@@ -274,7 +274,7 @@ fn run_trials(
     rerun: Option<&RerunJob<'_>>,
     bar: &ProgressBar,
     stop: StopRequest,
-) -> Result<Collected, String> {
+) -> anyhow::Result<Collected> {
     let sink = RunSink {
         seeds,
         trace_dir,
@@ -287,8 +287,7 @@ fn run_trials(
     let trial_jobs: Vec<TrialJob> = seeds.iter().map(|&s| TrialJob::plain(0, s)).collect();
     let registry = || crate::registry::registry().0;
     let record_trace = trace_dir.is_some() || rerun.is_some();
-    tacdiff_core::runner::run_trials(&[task], &registry, &trial_jobs, jobs, record_trace, &sink)
-        .map_err(|e| e.to_string())?;
+    tacdiff_core::runner::run_trials(&[task], &registry, &trial_jobs, jobs, record_trace, &sink)?;
     let mut c = sink.collected.into_inner().unwrap_or_else(|p| p.into_inner());
     c.outcomes.sort_by_key(|o| o.seed);
     Ok(c)
@@ -298,7 +297,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-pub fn run(args: RunArgs) -> Result<ExitCode, String> {
+pub fn run(args: RunArgs) -> anyhow::Result<ExitCode> {
     let (task, _registry) = match super::load_task_with(&args.task, &args.set)? {
         Ok(t) => t,
         Err(code) => return Ok(code),
@@ -325,9 +324,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, String> {
             }
             let object = match &task.object_file {
                 None => None,
-                Some(f) => Some(super::rerun::object_json(
-                    &tacdiff_driver_mujoco::ObjectSpec::from_file(f).map_err(|e| e.to_string())?,
-                )),
+                Some(f) => Some(super::rerun::object_json(&tacdiff_driver_mujoco::ObjectSpec::from_file(f)?)),
             };
             Some(RerunJob {
                 python: super::rerun::find_python()?,
@@ -418,7 +415,7 @@ fn summarise(
     wall_s: f64,
     json: bool,
     trace_dir: Option<&Path>,
-) -> Result<ExitCode, String> {
+) -> anyhow::Result<ExitCode> {
     let n = c.outcomes.len();
     let ok: Vec<&TrialOutcome> = c.outcomes.iter().filter(|o| o.success).collect();
     let rate = if n == 0 { 0.0 } else { ok.len() as f64 / n as f64 };

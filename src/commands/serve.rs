@@ -1,5 +1,6 @@
 //! `tacdiff serve`: the inference computer of the paper's two-computer setup.
 
+use anyhow::Context;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,49 +30,47 @@ fn install_stop_handler() {
 }
 
 /// `tacdiff serve MODEL --listen HOST:PORT --reply HOST:PORT [--backend B] [--seed S]`.
-pub fn run(model: &Path, listen: &str, reply: &str, backend: &str, seed: u64) -> Result<ExitCode, String> {
-    let listen = resolve("--listen", listen).map_err(|e| e.to_string())?;
-    let reply = resolve("--reply", reply).map_err(|e| e.to_string())?;
+pub fn run(model: &Path, listen: &str, reply: &str, backend: &str, seed: u64) -> anyhow::Result<ExitCode> {
+    let listen = resolve("--listen", listen)?;
+    let reply = resolve("--reply", reply)?;
     let registry = crate::registry::builtin();
     let factory = registry.policy(backend).ok_or_else(|| {
-        format!("--backend `{backend}` is unknown (native, onnx or torch serve a model file)")
+        anyhow::anyhow!("--backend `{backend}` is unknown (native, onnx or torch serve a model file)")
     })?;
     let specs = factory.params();
     if !specs.iter().any(|s| s.name == "model") {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--backend `{backend}` takes no `model` parameter: it cannot serve a model file"
         ));
     }
     let mut params = Params::defaults(specs);
     params.set("model", ParamValue::Text(model.display().to_string()));
     if specs.iter().any(|s| s.name == "seed") {
-        let seed = i64::try_from(seed).map_err(|_| format!("--seed {seed} is too large"))?;
+        let seed = i64::try_from(seed).map_err(|_| anyhow::anyhow!("--seed {seed} is too large"))?;
         params.set("seed", ParamValue::Integer(seed));
     }
-    let mut policy = create_checked(&params, || factory.create(&params))
-        .map_err(|e| format!("{}: {e}", model.display()))?;
-    let mut server = Server::bind(listen).map_err(|e| e.to_string())?;
+    let mut policy =
+        create_checked(&params, || factory.create(&params)).with_context(|| model.display().to_string())?;
+    let mut server = Server::bind(listen)?;
     install_stop_handler();
     let bound = server.local_addr().unwrap_or(listen);
     eprintln!("serving {} ({backend}) on {bound}, replying to {reply}; Ctrl-C stops", model.display());
     let mut last = (0u64, 0.0f64);
-    let stats = server
-        .run(reply, policy.as_mut(), &STOP, |s| {
-            let dt = s.elapsed_s - last.1;
-            if dt > 0.0 {
-                eprintln!(
-                    "{:.0} s: {:.1} actions/s served ({} in all), {} observations, {} bad datagrams, {} ends",
-                    s.elapsed_s,
-                    (s.served - last.0) as f64 / dt,
-                    s.served,
-                    s.observations,
-                    s.bad_packets,
-                    s.ends
-                );
-            }
-            last = (s.served, s.elapsed_s);
-        })
-        .map_err(|e| e.to_string())?;
+    let stats = server.run(reply, policy.as_mut(), &STOP, |s| {
+        let dt = s.elapsed_s - last.1;
+        if dt > 0.0 {
+            eprintln!(
+                "{:.0} s: {:.1} actions/s served ({} in all), {} observations, {} bad datagrams, {} ends",
+                s.elapsed_s,
+                (s.served - last.0) as f64 / dt,
+                s.served,
+                s.observations,
+                s.bad_packets,
+                s.ends
+            );
+        }
+        last = (s.served, s.elapsed_s);
+    })?;
     println!(
         "served {} actions in {:.1} s ({:.1} actions/s), {} observations, {} bad datagrams, {} non-finite actions held back, {} send errors",
         stats.served,

@@ -1,6 +1,7 @@
 //! Reading a trace CSV of `tacdiff run --trace` back: the columns a plot needs, by name, every
 //! problem reported as `FILE:LINE: column NAME: ...`.
 
+use anyhow::Context;
 use std::io::BufRead;
 use std::path::Path;
 
@@ -52,9 +53,9 @@ impl TraceData {
 }
 
 /// Reads a trace CSV. Errors name the file, the line (1 is the header) and the column.
-pub fn read(path: &Path) -> Result<TraceData, String> {
-    let at = |line: usize, msg: String| format!("{}:{line}: {msg}", path.display());
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read(path: &Path) -> anyhow::Result<TraceData> {
+    let at = |line: usize, msg: String| anyhow::anyhow!("{}:{line}: {msg}", path.display());
+    let file = std::fs::File::open(path).with_context(|| path.display().to_string())?;
     let mut lines = std::io::BufReader::new(file).lines();
     let header = match lines.next() {
         Some(Ok(h)) => h,

@@ -3,6 +3,7 @@
 //! reason (from the trial summary written beside the trace) in the title.
 
 use super::trace_csv::{TraceData, read};
+use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -21,13 +22,13 @@ const LINE_WIDTH: u32 = 1;
 const MAX_POINTS: usize = 4000;
 
 /// `tacdiff trace plot TRACE.csv [-o FILE.png]`.
-pub fn run(csv: &Path, out: Option<&Path>) -> Result<ExitCode, String> {
+pub fn run(csv: &Path, out: Option<&Path>) -> anyhow::Result<ExitCode> {
     let png = out.map_or_else(|| csv.with_extension("png"), Path::to_path_buf);
     super::outputs::check_file(&png, "-o")?;
     let data = read(csv)?;
     let title = title(csv)?;
     tacdiff_recorder::register_font()?;
-    draw(&data, &title, &png).map_err(|e| format!("{}: {e}", png.display()))?;
+    draw(&data, &title, &png).map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
     println!("{}", png.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -38,7 +39,7 @@ fn summary_path(csv: &Path) -> PathBuf {
 }
 
 /// `trace-seed-3: success - success in corner_insert (phase push) at 5.912 s, depth 0.0201 m`.
-fn title(csv: &Path) -> Result<String, String> {
+fn title(csv: &Path) -> anyhow::Result<String> {
     let name =
         csv.file_stem().map_or_else(|| csv.display().to_string(), |s| s.to_string_lossy().into_owned());
     let side = summary_path(csv);
@@ -49,10 +50,10 @@ fn title(csv: &Path) -> Result<String, String> {
         }
     };
     let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}:{}: {e}", side.display(), e.line()))?;
+        serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{}:{}: {e}", side.display(), e.line()))?;
     let field = |k: &str| {
         v.get(k).ok_or_else(|| {
-            format!("{}: no `{k}` key (a trial summary of `tacdiff run --trace`)", side.display())
+            anyhow::anyhow!("{}: no `{k}` key (a trial summary of `tacdiff run --trace`)", side.display())
         })
     };
     let success = field("success")?.as_bool().unwrap_or(false);

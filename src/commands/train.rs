@@ -1,6 +1,7 @@
 //! `tacdiff train`: the noise estimator trained (libtorch) on a recorded demonstration set,
 //! written with its config, loss history and ONNX exports.
 
+use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
 use std::io::Write;
@@ -18,13 +19,13 @@ use crate::cli::{ActionColumn, TrainArgs};
 const LAG: usize = tacdiff_core::observation::PREVIOUS_OFFSET;
 
 /// Reads the episodes into training samples.
-fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, usize), String> {
-    let summary = read_summary(&args.data).map_err(|e| e.to_string())?;
+fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, usize, usize)> {
+    let summary = read_summary(&args.data)?;
     if summary.episodes.is_empty() {
-        return Err(format!("{}: the dataset has no episodes", args.data.display()));
+        return Err(anyhow::anyhow!("{}: the dataset has no episodes", args.data.display()));
     }
     if args.action == ActionColumn::Equivalent && summary.equivalent.is_none() {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{}: --action equivalent, but the dataset has no `action.equivalent` column (schema version {}); \
              collect it with `tacdiff collect --equivalent-for TREE`",
             args.data.display(),
@@ -38,7 +39,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, u
         .map(|e| e.episode_index)
         .collect();
     if eps.is_empty() {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{}: none of its {} episodes succeeded (--include-failed trains on them anyway)",
             args.data.display(),
             summary.episodes.len()
@@ -46,14 +47,14 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, u
     }
     let bar = bar(eps.len() as u64, "reading episodes {pos}/{len} [{elapsed_precise}] {wide_bar} {msg}");
     if args.clock && summary.fps != 1000 {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{}: --clock needs a 1 kHz dataset (the previous observation is 6 ms back), this one has {} fps",
             args.data.display(),
             summary.fps
         ));
     }
     if args.pose && summary.schema_version < 3 {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "{}: --pose needs the dataset's `observation.pose` column (schema version 3), this one is version {}; \
              collect it again with this tacdiff",
             args.data.display(),
@@ -63,7 +64,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, u
     let mut set = TrainingSet::new(layout);
     let mut frames = 0usize;
     for e in &eps {
-        let f = read_episode(&args.data, *e).map_err(|e| e.to_string())?;
+        let f = read_episode(&args.data, *e)?;
         frames += f.state.len();
         let keep: Vec<bool> = f
             .primitive
@@ -79,7 +80,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, u
             ActionColumn::Equivalent => &f.equivalent,
         };
         if actions.len() != f.state.len() {
-            return Err(format!(
+            return Err(anyhow::anyhow!(
                 "{}: episode {e}: {} `{}` rows for {} frames",
                 args.data.display(),
                 actions.len(),
@@ -88,7 +89,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> Result<(TrainingSet, usize, u
             ));
         }
         set.push_episode(&f.state, &f.pose, actions, &keep, LAG, summary.fps as f64)
-            .map_err(|m| format!("{}: episode {e}: {m}", args.data.display()))?;
+            .map_err(|m| anyhow::anyhow!("{}: episode {e}: {m}", args.data.display()))?;
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
     }
@@ -114,7 +115,7 @@ fn bar(len: u64, template: &str) -> ProgressBar {
 }
 
 /// `tacdiff train`.
-pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
+pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let mut model = ModelConfig::with_hidden(args.neurons);
     model.normalise = args.normalise;
     model.clock = args.clock;
@@ -126,7 +127,7 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         model.beta2 = b2;
     }
     model.validate().map_err(|e| {
-        format!(
+        anyhow::anyhow!(
             "the model configuration (--neurons {}, --clock, --clock-max, --pose, --no-internal-wrench): {e}",
             args.neurons
         )
@@ -159,12 +160,12 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
         if set.len() < all { format!(", thinned to {}", set.len()) } else { String::new() },
         t0.elapsed().as_secs_f64()
     );
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
     let pb = bar(1, "{spinner} epoch {msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})");
     let csv_path = args.out.join("loss.csv");
     // Written as the epochs finish, so an interrupted run keeps its history.
     let mut csv = std::io::BufWriter::new(
-        std::fs::File::create(&csv_path).map_err(|e| format!("{}: {e}", csv_path.display()))?,
+        std::fs::File::create(&csv_path).with_context(|| csv_path.display().to_string())?,
     );
     let mut csv_err: Option<std::io::Error> = None;
     if let Err(e) = writeln!(csv, "epoch,steps,lr,train_loss,val_loss,wall_s") {
@@ -199,21 +200,19 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
                 if pb.is_hidden() { eprintln!("{line}") } else { pb.println(line) }
             }
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     pb.finish_and_clear();
     drop(csv);
     if let Some(e) = csv_err {
-        return Err(format!("{}: {e}", csv_path.display()));
+        return Err(anyhow::anyhow!("{}: {e}", csv_path.display()));
     }
 
     let weights = args.out.join("model.safetensors");
-    outcome.model.save(&weights).map_err(|e| e.to_string())?;
+    outcome.model.save(&weights)?;
     let step = args.out.join("model-step.onnx");
     let sampler = args.out.join("model.onnx");
-    tacdiff_diffusion_model::export::export_step(&outcome.model, &step).map_err(|e| e.to_string())?;
-    tacdiff_diffusion_model::export::export_sampler(&outcome.model, &Schedule::new(&cfg.model), &sampler)
-        .map_err(|e| e.to_string())?;
+    tacdiff_diffusion_model::export::export_step(&outcome.model, &step)?;
+    tacdiff_diffusion_model::export::export_sampler(&outcome.model, &Schedule::new(&cfg.model), &sampler)?;
     let png = args.out.join("loss.png");
     plot_losses(&outcome.history, args.neurons, &png)?;
     let last = outcome.history.last();
@@ -234,8 +233,8 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
     });
     let summary_path = args.out.join("train.json");
     let summary = super::vocab::document(summary);
-    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?)
-        .map_err(|e| format!("{}: {e}", summary_path.display()))?;
+    std::fs::write(&summary_path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| summary_path.display().to_string())?;
     println!(
         "trained DF(N={}) on {} samples ({} train / {} val): {} epochs, {} steps, validation loss {} -> {}, {:.1} s",
         args.neurons,
@@ -263,9 +262,9 @@ pub fn run(args: &TrainArgs) -> Result<ExitCode, String> {
 }
 
 /// Training and validation loss against epoch, log scale.
-fn plot_losses(history: &[EpochRecord], neurons: usize, png: &Path) -> Result<(), String> {
+fn plot_losses(history: &[EpochRecord], neurons: usize, png: &Path) -> anyhow::Result<()> {
     tacdiff_recorder::register_font()?;
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", png.display());
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", png.display());
     let root = BitMapBackend::new(png, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     let losses: Vec<f64> = history

@@ -3,6 +3,7 @@
 //! file with the tuned primitive's parameters set. Every path in both (object, subtrees,
 //! scripts, plugin libraries, path parameters) is rewritten to resolve from FILE's folder.
 
+use anyhow::Context;
 use serde_yaml::{Mapping, Value};
 use std::path::{Component, Path, PathBuf};
 use tacdiff_core::params::ParamKind;
@@ -27,14 +28,14 @@ pub fn write(
     tuned: &Mapping,
     out: &Path,
     header: &str,
-) -> Result<Written, String> {
+) -> anyhow::Result<Written> {
     let dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let dir = dir.canonicalize().map_err(|e| format!("--out {}: {e}", out.display()))?;
+    let dir = dir.canonicalize().map_err(|e| anyhow::anyhow!("--out {}: {e}", out.display()))?;
     let stem = out.file_stem().map_or_else(|| "tuned".to_string(), |s| s.to_string_lossy().into_owned());
     let tree_out = dir.join(format!("{stem}.tree.yaml"));
     let tree_file = relative(&task.path, &task.spec.tree);
     let tree = tuned_tree(task, primitive, tuned, &tree_file, &dir)?;
-    let mut spec = serde_yaml::to_value(&task.spec).map_err(|e| e.to_string())?;
+    let mut spec = serde_yaml::to_value(&task.spec)?;
     rebase_task(&mut spec, task, registry, &dir);
     drop_nulls(&mut spec);
     if let Some(m) = spec.as_mapping_mut() {
@@ -43,10 +44,9 @@ pub fn write(
             m.insert("name".into(), format!("{n}-tuned").into());
         }
     }
-    let text =
-        |v: &Value| serde_yaml::to_string(v).map(|t| format!("{header}{t}")).map_err(|e| e.to_string());
-    std::fs::write(&tree_out, text(&tree)?).map_err(|e| format!("{}: {e}", tree_out.display()))?;
-    std::fs::write(out, text(&spec)?).map_err(|e| format!("{}: {e}", out.display()))?;
+    let text = |v: &Value| serde_yaml::to_string(v).map(|t| format!("{header}{t}"));
+    std::fs::write(&tree_out, text(&tree)?).with_context(|| tree_out.display().to_string())?;
+    std::fs::write(out, text(&spec)?).with_context(|| out.display().to_string())?;
     Ok(Written { task: out.to_path_buf(), tree: tree_out })
 }
 
@@ -57,32 +57,32 @@ fn tuned_tree(
     tuned: &Mapping,
     tree_file: &Path,
     dir: &Path,
-) -> Result<Value, String> {
+) -> anyhow::Result<Value> {
     let node = task
         .tree
         .nodes
         .iter()
         .find(|n| matches!(&n.kind, NodeKind::Action { primitive: p, .. } if p == primitive))
-        .ok_or_else(|| format!("the task's tree has no `{primitive}` action"))?;
+        .ok_or_else(|| anyhow::anyhow!("the task's tree has no `{primitive}` action"))?;
     let same =
         |a: &Path, b: &Path| a.canonicalize().ok().zip(b.canonicalize().ok()).is_some_and(|(a, b)| a == b);
     if !same(node.source.file(), tree_file) {
-        return Err(format!(
+        return Err(anyhow::anyhow!(
             "--out: the tuned `{primitive}` is written in {}, a subtree of the task's tree {}; --out rewrites \
              the task's own tree file only (run without --out and copy the printed parameters there)",
             node.source.file().display(),
             tree_file.display()
         ));
     }
-    let text = std::fs::read_to_string(tree_file).map_err(|e| format!("{}: {e}", tree_file.display()))?;
-    let mut tree: Value = serde_yaml::from_str(&text).map_err(|e| format!("{}: {e}", tree_file.display()))?;
+    let text = std::fs::read_to_string(tree_file).with_context(|| tree_file.display().to_string())?;
+    let mut tree: Value = serde_yaml::from_str(&text).with_context(|| tree_file.display().to_string())?;
     let params = at_path(&mut tree, &node.path)
         .and_then(|n| n.get_mut("action"))
         .and_then(|a| a.as_mapping_mut())
         .map(|a| a.entry("params".into()).or_insert_with(|| Value::Mapping(Mapping::new())))
         .and_then(Value::as_mapping_mut)
         .ok_or_else(|| {
-            format!("{}: `{}` is not an action with parameters", tree_file.display(), node.path)
+            anyhow::anyhow!("{}: `{}` is not an action with parameters", tree_file.display(), node.path)
         })?;
     for (k, v) in tuned {
         params.insert(k.clone(), v.clone());

@@ -23,8 +23,8 @@ pub fn document(fields: Value) -> Value {
 }
 
 /// Prints a document, pretty.
-pub fn print(fields: Value) -> Result<(), String> {
-    println!("{}", serde_json::to_string_pretty(&document(fields)).map_err(|e| e.to_string())?);
+pub fn print(fields: Value) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(&document(fields))?);
     Ok(())
 }
 

@@ -206,7 +206,8 @@ fn filter_plot(path: &Path, ticks: &[crate::filter_trial::Tick]) -> Plot {
 
 /// Draws every plot that has data into `dir`; returns the files written.
 pub fn draw_all(dir: &Path, meta: &Meta, rows: &[Row<'_>]) -> Result<Vec<PathBuf>, EvalError> {
-    tacdiff_recorder::register_font().map_err(|m| EvalError::Plot { path: dir.to_path_buf(), message: m })?;
+    tacdiff_recorder::register_font()
+        .map_err(|e| EvalError::Plot { path: dir.to_path_buf(), message: e.to_string() })?;
     let rr: Vec<ReportRow<'_>> = report_rows(meta, rows);
     let objs = objects(meta);
     let mut out = Vec::new();

@@ -23,7 +23,7 @@ pub use collect::{
     equivalent_reference, identity_for,
 };
 pub use error::{RecorderError, Result};
-pub use plot::{Phase, phases, plot_episode, plot_frames, register_font};
+pub use plot::{FontError, Phase, phases, plot_episode, plot_frames, register_font};
 pub use read::{DatasetSummary, EpisodeFrames, EpisodeSummary, read_episode, read_summary};
 pub use stats::FeatureStats;
 pub use writer::{

@@ -15,14 +15,17 @@ use std::sync::OnceLock;
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans-LICENSE.txt`).
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
+/// The embedded font could not be registered (its bytes are not a font plotters reads).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the embedded font could not be read")]
+pub struct FontError;
+
 /// Registers the embedded font as `sans-serif` once; plotters draws no text without it.
-pub fn register_font() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| "the embedded font could not be read".to_string())
+pub fn register_font() -> Result<(), FontError> {
+    static DONE: OnceLock<Result<(), FontError>> = OnceLock::new();
+    *DONE.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| FontError)
     })
-    .clone()
 }
 
 const WIDTH: u32 = 1800;
@@ -245,7 +248,7 @@ pub fn plot_frames(frames: &EpisodeFrames, png_path: &Path) -> Result<()> {
     if frames.time_s.is_empty() {
         return Err(plot_err(format!("episode {} has no frames", frames.episode_index)));
     }
-    register_font().map_err(plot_err)?;
+    register_font().map_err(|e| plot_err(e.to_string()))?;
     if let Some(parent) = png_path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(crate::error::io(parent))?;
     }
