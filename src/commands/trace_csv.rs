@@ -141,11 +141,11 @@ mod tests {
         assert_eq!(d.phase, ["push", "push"]);
         let bad = format!("{}\n{}\n{}\n", header(), row(0.0), row(0.001).replacen(",1,", ",x1,", 1));
         let p = write("bad.csv", &bad);
-        let e = read(&p).expect_err("a bad field");
+        let e = read(&p).expect_err("a bad field").to_string();
         assert_eq!(e, format!("{}:3: column `f_ext_x` (field 3): `x1` is not a number", p.display()));
         let p = write("short.csv", &format!("{}\n1,2\n", header()));
-        assert!(read(&p).expect_err("short").ends_with(":2: 2 fields, the header has 22"));
+        assert!(read(&p).expect_err("short").to_string().ends_with(":2: 2 fields, the header has 22"));
         let p = write("nohead.csv", "a,b\n1,2\n");
-        assert!(read(&p).expect_err("header").contains(":1: no column `time_s`"));
+        assert!(read(&p).expect_err("header").to_string().contains(":1: no column `time_s`"));
     }
 }

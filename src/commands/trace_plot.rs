@@ -3,7 +3,6 @@
 //! reason (from the trial summary written beside the trace) in the title.
 
 use super::trace_csv::{TraceData, read};
-use anyhow::Context;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};

@@ -80,6 +80,15 @@ impl PluginError {
     }
 }
 
+/// Equal when of the same kind with the same text (causes compared by their chain's text: a
+/// library error need not be comparable).
+impl PartialEq for PluginError {
+    fn eq(&self, other: &Self) -> bool {
+        std::mem::discriminant(self) == std::mem::discriminant(other)
+            && Chain(self).to_string() == Chain(other).to_string()
+    }
+}
+
 /// An error and its causes on one line, `outer: inner: root`, as reports and logs print it. A
 /// cause whose text is already written (an error that both shows and keeps its cause, such as
 /// a located tree error) is not repeated.
@@ -119,5 +128,7 @@ mod tests {
         assert_eq!(shown.to_string(), "disk on fire");
         assert_eq!(Chain(&shown).to_string(), "disk on fire");
         assert_eq!(Chain(&PluginError::failed("no model")).to_string(), "no model");
+        assert_eq!(PluginError::failed("no model"), PluginError::failed("no model"));
+        assert_ne!(PluginError::failed("disk on fire"), shown);
     }
 }

@@ -95,6 +95,12 @@ pub fn read_text(path: &Path) -> Result<String, ReadError> {
     })
 }
 
+/// `name` relative to the folder of `base` (a task, tree or parameter file naming another file).
+pub fn relative(base: &Path, name: &str) -> PathBuf {
+    let p = Path::new(name);
+    if p.is_absolute() { p.to_path_buf() } else { base.parent().unwrap_or(Path::new(".")).join(p) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,10 +147,4 @@ mod tests {
         assert_eq!(e.as_deref(), Some("is not UTF-8 text (invalid byte at offset 1)"));
         let _ = std::fs::remove_file(&p);
     }
-}
-
-/// `name` relative to the folder of `base` (a task, tree or parameter file naming another file).
-pub fn relative(base: &Path, name: &str) -> PathBuf {
-    let p = Path::new(name);
-    if p.is_absolute() { p.to_path_buf() } else { base.parent().unwrap_or(Path::new(".")).join(p) }
 }
