@@ -41,8 +41,14 @@ fn main() -> ExitCode {
     match commands::dispatch(cli.command) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            print_error(&e);
             ExitCode::from(1)
         }
     }
+}
+
+/// `error: outer: inner: root` on one line, as `{:#}` would print it, but without repeating a
+/// cause that an error already shows in its own message (many do, and keep it as the source).
+fn print_error(e: &anyhow::Error) {
+    eprintln!("error: {}", tacdiff_core::error::Chain(e.as_ref()));
 }

@@ -44,7 +44,7 @@ pub fn report(d: &Diagnostics) -> ExitCode {
 pub fn load_task_with(
     task: &std::path::Path,
     set: &[String],
-) -> Result<Result<(tacdiff_core::task::LoadedTask, tacdiff_core::plugin::Registry), ExitCode>, String> {
+) -> anyhow::Result<Result<(tacdiff_core::task::LoadedTask, tacdiff_core::plugin::Registry), ExitCode>> {
     let overrides: Vec<tacdiff_core::task::Override> =
         set.iter().map(|s| tacdiff_core::task::Override::parse(s)).collect::<Result<_, _>>()?;
     let (mut registry, errors) = crate::registry::registry();
@@ -77,8 +77,8 @@ pub fn load_task_with(
     })
 }
 
-/// Runs a subcommand.
-pub fn dispatch(cmd: Command) -> Result<ExitCode, String> {
+/// Runs a subcommand; its error names the file, line and field where one is at fault.
+pub fn dispatch(cmd: Command) -> anyhow::Result<ExitCode> {
     match cmd {
         Command::Validate { files, load_plugins } => Ok(validate::run(&files, load_plugins)),
         Command::Run { task, trials, seed, set, jobs, trace, json, rerun, rerun_connect, min_success } => {

@@ -1,6 +1,7 @@
 //! Reading a trace CSV of `tacdiff run --trace` back: the columns a plot needs, by name, every
 //! problem reported as `FILE:LINE: column NAME: ...`.
 
+use anyhow::Context;
 use std::io::BufRead;
 use std::path::Path;
 
@@ -52,9 +53,9 @@ impl TraceData {
 }
 
 /// Reads a trace CSV. Errors name the file, the line (1 is the header) and the column.
-pub fn read(path: &Path) -> Result<TraceData, String> {
-    let at = |line: usize, msg: String| format!("{}:{line}: {msg}", path.display());
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read(path: &Path) -> anyhow::Result<TraceData> {
+    let at = |line: usize, msg: String| anyhow::anyhow!("{}:{line}: {msg}", path.display());
+    let file = std::fs::File::open(path).with_context(|| path.display().to_string())?;
     let mut lines = std::io::BufReader::new(file).lines();
     let header = match lines.next() {
         Some(Ok(h)) => h,
@@ -140,11 +141,11 @@ mod tests {
         assert_eq!(d.phase, ["push", "push"]);
         let bad = format!("{}\n{}\n{}\n", header(), row(0.0), row(0.001).replacen(",1,", ",x1,", 1));
         let p = write("bad.csv", &bad);
-        let e = read(&p).expect_err("a bad field");
+        let e = read(&p).expect_err("a bad field").to_string();
         assert_eq!(e, format!("{}:3: column `f_ext_x` (field 3): `x1` is not a number", p.display()));
         let p = write("short.csv", &format!("{}\n1,2\n", header()));
-        assert!(read(&p).expect_err("short").ends_with(":2: 2 fields, the header has 22"));
+        assert!(read(&p).expect_err("short").to_string().ends_with(":2: 2 fields, the header has 22"));
         let p = write("nohead.csv", "a,b\n1,2\n");
-        assert!(read(&p).expect_err("header").contains(":1: no column `time_s`"));
+        assert!(read(&p).expect_err("header").to_string().contains(":1: no column `time_s`"));
     }
 }

@@ -23,8 +23,8 @@ pub fn document(fields: Value) -> Value {
 }
 
 /// Prints a document, pretty.
-pub fn print(fields: Value) -> Result<(), String> {
-    println!("{}", serde_json::to_string_pretty(&document(fields)).map_err(|e| e.to_string())?);
+pub fn print(fields: Value) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(&document(fields))?);
     Ok(())
 }
 
@@ -75,7 +75,10 @@ mod tests {
             EndReason::TimeLimit,
             EndReason::TreeFailed,
             EndReason::TreeEndedShort,
-            EndReason::Error("policy: NaN".into()),
+            EndReason::Error(tacdiff_core::executor::ComponentError::message(
+                tacdiff_core::executor::Component::Policy,
+                "policy: NaN",
+            )),
         ] {
             let from_run = reason(&r);
             let from_text = reason_from_text(&r.to_string());

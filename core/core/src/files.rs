@@ -6,7 +6,7 @@
 //! would block forever and reading `/dev/zero` would fill memory.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Cap on YAML and script files [bytes]: 16 MiB, far above any hand-written file.
 pub const TEXT_FILE_MAX_BYTES: u64 = 16 << 20;
@@ -93,6 +93,12 @@ pub fn read_text(path: &Path) -> Result<String, ReadError> {
     String::from_utf8(bytes).map_err(|e| {
         error(format!("is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
     })
+}
+
+/// `name` relative to the folder of `base` (a task, tree or parameter file naming another file).
+pub fn relative(base: &Path, name: &str) -> PathBuf {
+    let p = Path::new(name);
+    if p.is_absolute() { p.to_path_buf() } else { base.parent().unwrap_or(Path::new(".")).join(p) }
 }
 
 #[cfg(test)]

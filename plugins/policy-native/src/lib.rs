@@ -232,10 +232,9 @@ impl Policy for NativePolicy {
 
     fn act(&mut self, input: &PolicyInput) -> Result<PolicyOutput, PluginError> {
         if self.layout.has_extra_inputs() {
-            return Err(PluginError::Failed(
+            return Err(PluginError::failed(
                 "the model takes inputs beside the paper's 36 (trained with --clock, --pose or \
-                 --no-internal-wrench): call act_at"
-                    .into(),
+                 --no-internal-wrench): call act_at",
             ));
         }
         self.act_inputs(input)

@@ -57,10 +57,10 @@ pub enum OnnxEngineError {
 }
 
 impl EngineError for OnnxEngineError {
-    fn to_plugin_error(&self) -> PluginError {
+    fn into_plugin_error(self) -> PluginError {
         match self {
             Self::Library(_) => PluginError::Load { path: "onnxruntime".into(), reason: self.to_string() },
-            Self::Runtime { .. } => PluginError::Failed(self.to_string()),
+            Self::Runtime { .. } => PluginError::from_cause(self),
         }
     }
 }

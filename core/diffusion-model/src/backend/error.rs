@@ -9,8 +9,11 @@ use thiserror::Error;
 pub trait EngineError: std::error::Error + Send + Sync + 'static {
     /// How the plugin layer reports it: a run-time failure unless the engine knows better (a
     /// library that cannot be loaded is a load error).
-    fn to_plugin_error(&self) -> PluginError {
-        PluginError::Failed(self.to_string())
+    fn into_plugin_error(self) -> PluginError
+    where
+        Self: Sized,
+    {
+        PluginError::from_cause(self)
     }
 }
 
@@ -43,8 +46,8 @@ impl<E: EngineError> From<BackendError<E>> for PluginError {
             BackendError::Option(_) | BackendError::Model(_) | BackendError::Unsupported(_) => {
                 PluginError::Params(e.to_string())
             }
-            BackendError::Engine(inner) => inner.to_plugin_error(),
-            _ => PluginError::Failed(e.to_string()),
+            BackendError::Engine(inner) => inner.into_plugin_error(),
+            _ => PluginError::from_cause(e),
         }
     }
 }
@@ -62,10 +65,10 @@ mod tests {
         Library,
     }
     impl EngineError for Engine {
-        fn to_plugin_error(&self) -> PluginError {
+        fn into_plugin_error(self) -> PluginError {
             match self {
                 Self::Library => PluginError::Load { path: "lib".into(), reason: self.to_string() },
-                Self::Worker(_) => PluginError::Failed(self.to_string()),
+                Self::Worker(_) => PluginError::from_cause(self),
             }
         }
     }
@@ -76,7 +79,10 @@ mod tests {
             BackendError::Engine(Engine::Worker(std::io::Error::other("no threads left")));
         assert_eq!(e.to_string(), "worker: no threads left");
         assert_eq!(e.source().map(|s| s.to_string()).as_deref(), Some("no threads left"));
-        assert_eq!(PluginError::from(e), PluginError::Failed("worker: no threads left".into()));
+        let plugin = PluginError::from(e);
+        assert!(matches!(plugin, PluginError::Library(_)), "{plugin:?}");
+        assert_eq!(plugin.to_string(), "worker: no threads left");
+        assert_eq!(plugin.cause().and_then(|c| c.source()).map(|s| s.to_string()).as_deref(), Some("no threads left"));
         let lib = PluginError::from(BackendError::Engine(Engine::Library));
         assert_eq!(lib, PluginError::Load { path: "lib".into(), reason: "library gone".into() });
     }
@@ -88,6 +94,7 @@ mod tests {
         let model = PluginError::from(BackendError::<Engine>::Model(ModelError::MissingWeight("fc1".into())));
         assert!(matches!(model, PluginError::Params(_)), "{model:?}");
         let nan = PluginError::from(BackendError::<Engine>::NonFinite(vec![f32::NAN]));
-        assert_eq!(nan, PluginError::Failed("the sampler produced a non-finite action [NaN]".into()));
+        assert!(matches!(nan, PluginError::Library(_)), "{nan:?}");
+        assert_eq!(nan.to_string(), "the sampler produced a non-finite action [NaN]");
     }
 }
