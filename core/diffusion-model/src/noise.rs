@@ -26,6 +26,9 @@ pub fn fill_standard_normal(rng: &mut ChaCha8Rng, out: &mut [f32]) {
     }
 }
 
+// Hand-written rather than a distribution crate's sampler on purpose: this exact stream is the
+// backends' agreement contract (native, ONNX and Torch give the same action for a seed) and the
+// measured success counts were sampled from it; another sampler would change both.
 fn box_muller(rng: &mut ChaCha8Rng) -> (f32, f32) {
     // u1 in (0, 1], u2 in [0, 1).
     let u1 = ((rng.next_u64() >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64);
