@@ -11,6 +11,7 @@
 pub mod chart;
 mod collect;
 mod error;
+mod parquet_io;
 mod plot;
 mod plot_depth;
 mod read;

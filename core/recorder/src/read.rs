@@ -1,10 +1,9 @@
 //! Reading a dataset back: its summary (`tacdiff dataset info`) and one episode's frames.
 
 use crate::error::{Result, invalid, io, json};
+use crate::parquet_io::{footer, read_all, read_row_group};
 use crate::schema::{ACTION_LEN, EQUIVALENT_KEY, SCHEMA_VERSION, SCHEMA_VERSION_KEY, col, ep_col};
-use crate::writer::{
-    EPISODE_COLUMNS, EquivalentSpec, STAGING_DIR, data_file_path, folder_size, footer, read_row_group,
-};
+use crate::writer::{EPISODE_COLUMNS, EquivalentSpec, STAGING_DIR, data_file_path, folder_size};
 use arrow_array::cast::AsArray;
 use arrow_array::types::{Float32Type, Float64Type, Int64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
@@ -97,12 +96,6 @@ pub struct EpisodeFrames {
     pub primitive: Vec<String>,
     /// `phase` (the primitive's label where a dataset has no such column).
     pub phase: Vec<String>,
-}
-
-fn read_all(path: &Path) -> Result<Vec<RecordBatch>> {
-    let reader =
-        crate::writer::open_reader(path)?.with_batch_size(1 << 20).build().map_err(crate::error::pq(path))?;
-    crate::writer::decode_all(path, reader)
 }
 
 fn ints(batches: &[RecordBatch], name: &str, path: &Path) -> Result<Option<Vec<u64>>> {
