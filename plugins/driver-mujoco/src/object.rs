@@ -144,20 +144,6 @@ impl fmt::Display for ObjectError {
 
 impl std::error::Error for ObjectError {}
 
-/// Finds the line and column of `key:` in a YAML text (the last path segment, first match).
-fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
-    for (i, line) in text.lines().enumerate() {
-        let trimmed = line.trim_start();
-        let trimmed = trimmed.strip_prefix("- ").unwrap_or(trimmed);
-        if let Some(rest) = trimmed.strip_prefix(key)
-            && rest.trim_start().starts_with(':')
-        {
-            return Some((i + 1, line.len() - trimmed.len() + 1));
-        }
-    }
-    None
-}
-
 impl ObjectSpec {
     /// Reads and validates an object file.
     pub fn from_file(path: &Path) -> Result<Self, ObjectError> {
@@ -192,9 +178,10 @@ impl ObjectSpec {
     }
 
     fn validate(&self, text: &str, file: &str) -> Result<(), ObjectError> {
+        // Positions from core's source map: the exact key path, not the first `key:` anywhere.
+        let map = tacdiff_core::diag::SourceMap::new(Path::new(file), text);
         let fail = |field: &str, message: String| {
-            let key = field.rsplit('.').next().unwrap_or(field);
-            let loc = locate(text, key);
+            let loc = map.has(field).then(|| map.position(field));
             ObjectError {
                 file: file.to_string(),
                 line: loc.map(|l| l.0),
@@ -453,11 +440,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn locate_finds_nested_keys() {
-        let t = "name: x\nprofile:\n  kind: box\n  size_x_m: 1\n";
-        assert_eq!(locate(t, "size_x_m"), Some((4, 3)));
-        assert_eq!(locate(t, "name"), Some((1, 1)));
-        assert_eq!(locate(t, "missing"), None);
+    fn errors_name_the_line_and_column_of_the_field() {
+        let t = "name: x\nprofile:\n  kind: box\n  size_x_m: 1\n  size_y_m: 0.01\nlength_m: 0.05\nclearance_m: 0.0001\nhole_depth_m: 0.03\nsuccess_depth_m: 0.02\n";
+        let e = ObjectSpec::from_yaml(t, "o.yaml").expect_err("a 1 m peg");
+        assert_eq!((e.line, e.column, e.field.as_deref()), (Some(4), Some(3), Some("profile.size_x_m")));
+        assert!(e.to_string().starts_with("o.yaml:4:3: field `profile.size_x_m`: "), "{e}");
     }
 
     #[test]
