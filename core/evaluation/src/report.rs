@@ -307,7 +307,9 @@ pub fn rate_series(rr: &[ReportRow<'_>]) -> Vec<(String, Vec<(f64, Stats)>)> {
 pub fn write_outputs(dir: &Path, meta: &Meta) -> Result<(), EvalError> {
     let records = store::load_trials(dir, &meta.config_hash)?.records;
     let rows = store::rows(meta, &records);
-    store::write_atomic(&dir.join("results.csv"), store::csv_text(&rows).as_bytes())?;
+    let csv_path = dir.join("results.csv");
+    let csv = store::csv_text(&rows).map_err(|source| EvalError::Io { path: csv_path.clone(), source })?;
+    store::write_atomic(&csv_path, csv.as_bytes())?;
     let plots = crate::plots::draw_all(dir, meta, &rows)?;
     store::write_atomic(&dir.join("report.md"), report_text(meta, &records, &plots).as_bytes())
 }

@@ -236,15 +236,11 @@ pub const CSV_COLUMNS: [&str; 18] = [
     "end_node",
 ];
 
-/// A CSV field (RFC 4180: quoted when it holds a comma, quote or line break).
-fn field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
-}
-
-/// `results.csv` text of `rows`.
-pub fn csv_text(rows: &[Row<'_>]) -> String {
-    let mut s = CSV_COLUMNS.join(",");
-    s.push('\n');
+/// `results.csv` text of `rows` (RFC 4180 through the `csv` crate: a field is quoted when it
+/// holds a comma, quote or line break, quotes doubled).
+pub fn csv_text(rows: &[Row<'_>]) -> std::io::Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(CSV_COLUMNS)?;
     for r in rows {
         let (c, t) = (r.cell, r.record);
         let counted = if c.deterministic && r.trial != t.trial { t.trial.to_string() } else { String::new() };
@@ -268,21 +264,29 @@ pub fn csv_text(rows: &[Row<'_>]) -> String {
             t.end_kind.clone(),
             t.end_node.clone().unwrap_or_default(),
         ];
-        let line: Vec<String> = fields.iter().map(|f| field(f)).collect();
-        s.push_str(&line.join(","));
-        s.push('\n');
+        w.write_record(&fields)?;
     }
-    s
+    let bytes = w.into_inner().map_err(|e| e.into_error())?;
+    String::from_utf8(bytes).map_err(std::io::Error::other)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::field;
+    /// The fields of one record as `csv` writes them.
+    fn line(fields: &[&str]) -> String {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(fields).expect("write");
+        String::from_utf8(w.into_inner().expect("flush")).expect("utf-8")
+    }
 
     #[test]
-    fn fields_with_commas_and_quotes_are_quoted() {
-        assert_eq!(field("plain"), "plain");
-        assert_eq!(field("a, b"), "\"a, b\"");
-        assert_eq!(field("say \"x\""), "\"say \"\"x\"\"\"");
+    fn fields_with_commas_quotes_and_line_breaks_are_quoted() {
+        assert_eq!(line(&["plain", ""]), "plain,\n");
+        assert_eq!(line(&["a, b", "x"]), "\"a, b\",x\n");
+        assert_eq!(line(&["say \"x\"", "y"]), "\"say \"\"x\"\"\",y\n");
+        assert_eq!(
+            line(&["two\nlines", "cr\r", "#not a comment", " spaced "]),
+            "\"two\nlines\",\"cr\r\",#not a comment, spaced \n"
+        );
     }
 }
