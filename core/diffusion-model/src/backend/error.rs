@@ -82,7 +82,10 @@ mod tests {
         let plugin = PluginError::from(e);
         assert!(matches!(plugin, PluginError::Library(_)), "{plugin:?}");
         assert_eq!(plugin.to_string(), "worker: no threads left");
-        assert_eq!(plugin.cause().and_then(|c| c.source()).map(|s| s.to_string()).as_deref(), Some("no threads left"));
+        assert_eq!(
+            plugin.cause().and_then(|c| c.source()).map(|s| s.to_string()).as_deref(),
+            Some("no threads left")
+        );
         let lib = PluginError::from(BackendError::Engine(Engine::Library));
         assert_eq!(lib, PluginError::Load { path: "lib".into(), reason: "library gone".into() });
     }
