@@ -230,7 +230,7 @@ impl OnnxPolicy {
                 };
                 tacdiff_core::files::check_regular(p, tacdiff_core::files::MODEL_FILE_MAX_BYTES)
                     .map_err(|e| file(Box::new(e)))?;
-                b.commit_from_file(p).map_err(|e| file(Box::new(ort::Error::from(e))))?
+                b.commit_from_file(p).map_err(|e| file(Box::new(e)))?
             }
             Source::Memory(bytes) => b.commit_from_memory(&bytes).map_err(rt("exported graph"))?,
         };
