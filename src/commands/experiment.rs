@@ -3,7 +3,7 @@
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use tacdiff_evaluation::{EvalError, Grid, Shard, load_config, report, run as eval};
+use tacdiff_evaluation::{EvalError, Grid, Shard, load_config, outputs as grid_outputs, run as eval};
 
 pub struct ExperimentArgs {
     pub config: Option<PathBuf>,
@@ -39,7 +39,7 @@ fn bar(len: u64) -> ProgressBar {
 }
 
 fn outputs(dir: &Path, meta: &tacdiff_evaluation::Meta) -> anyhow::Result<()> {
-    report::write_outputs(dir, meta)?;
+    grid_outputs::write_outputs(dir, meta)?;
     println!("wrote {0}/results.csv and {0}/report.md", dir.display());
     Ok(())
 }

@@ -10,6 +10,7 @@ pub mod config;
 pub mod error;
 pub mod filter_trial;
 pub mod grid;
+pub mod outputs;
 pub mod paper;
 pub mod plots;
 pub mod report;

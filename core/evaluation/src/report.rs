@@ -2,14 +2,13 @@
 //! layout with its numbers beside each cell, execution times, efficiency, the filter ablation,
 //! success against the inference rate, and the end reasons per cell.
 
-use crate::error::EvalError;
 use crate::grid::{Cell, units_of};
 use crate::paper;
 use crate::stats::Stats;
 use crate::store::{self, Meta, Row, TrialRecord};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A report row: the cells of one (policy, variant, rate, filter), per object.
 pub struct ReportRow<'a> {
@@ -301,15 +300,4 @@ pub fn rate_series(rr: &[ReportRow<'_>]) -> Vec<(String, Vec<(f64, Stats)>)> {
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
     out
-}
-
-/// Writes `results.csv`, the plots and `report.md` of the trials stored in `dir`.
-pub fn write_outputs(dir: &Path, meta: &Meta) -> Result<(), EvalError> {
-    let records = store::load_trials(dir, &meta.config_hash)?.records;
-    let rows = store::rows(meta, &records);
-    let csv_path = dir.join("results.csv");
-    let csv = store::csv_text(&rows).map_err(|source| EvalError::Io { path: csv_path.clone(), source })?;
-    store::write_atomic(&csv_path, csv.as_bytes())?;
-    let plots = crate::plots::draw_all(dir, meta, &rows)?;
-    store::write_atomic(&dir.join("report.md"), report_text(meta, &records, &plots).as_bytes())
 }

@@ -12,6 +12,7 @@ pub mod chart;
 mod collect;
 mod error;
 mod parquet_io;
+mod phase;
 mod plot;
 mod plot_depth;
 mod read;
@@ -24,7 +25,8 @@ pub use collect::{
     equivalent_reference, identity_for,
 };
 pub use error::{RecorderError, Result};
-pub use plot::{FontError, Phase, phases, plot_episode, plot_frames, register_font};
+pub use phase::{Phase, phases};
+pub use plot::{FontError, plot_episode, plot_frames, register_font};
 pub use read::{DatasetSummary, EpisodeFrames, EpisodeSummary, read_episode, read_summary};
 pub use stats::FeatureStats;
 pub use writer::{

@@ -3,7 +3,7 @@
 //! way in) without reading positions off the pose.
 
 use crate::chart::{PlotErr, clip_to_band, mesh, shade, split_sharp_turns};
-use crate::plot::Phase;
+use crate::phase::Phase;
 use crate::read::EpisodeFrames;
 use plotters::coord::Shift;
 use plotters::prelude::*;

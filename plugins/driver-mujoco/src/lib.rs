@@ -23,7 +23,6 @@
 //! adds an rpath, so nothing needs LD_LIBRARY_PATH.
 
 pub mod driver;
-mod mjcf;
 pub mod object;
 pub mod panda;
 pub mod prefilter;

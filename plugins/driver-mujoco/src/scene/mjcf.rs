@@ -1,9 +1,9 @@
 //! The scene's MJCF: the Panda with the Franka Hand holding the peg, and the hole block, written
 //! through quick-xml (which escapes every attribute value) with two-space indentation.
 
+use super::{CCD_TOLERANCE, SOLIMP, SOLREF, TIMESTEP, hole_boxes, names, peg_tip};
 use crate::object::{ObjectSpec, Profile, prism_vertices};
 use crate::panda;
-use crate::scene::{CCD_TOLERANCE, SOLIMP, SOLREF, TIMESTEP, hole_boxes, names, peg_tip};
 use nalgebra::{UnitQuaternion, Vector3};
 use quick_xml::Writer;
 use quick_xml::events::{BytesEnd, BytesStart, BytesText, Event};

@@ -6,7 +6,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 use std::fmt::Write;
 
-pub use crate::mjcf::{SceneOptions, scene_xml, scene_xml_with};
+mod mjcf;
+pub use mjcf::{SceneOptions, scene_xml, scene_xml_with};
 
 /// Simulation timestep [s] (4 substeps per 1 ms control tick).
 pub const TIMESTEP: f64 = 0.00025;
