@@ -2,7 +2,7 @@
 //! optimiser searches, mapped linearly onto them.
 
 use crate::ExperimentError;
-use crate::tree_values::{round, target_node};
+use crate::tree_values::{round, target_params};
 use tacdiff_core::params::Param;
 use tacdiff_core::task::LoadedTask;
 
@@ -119,7 +119,7 @@ impl Space {
     /// else [`Space::corner12`] when it has a `corner_insert` one (the shipped expert).
     pub fn for_task(task: &LoadedTask) -> Result<Self, ExperimentError> {
         for space in [Self::expert18(), Self::corner12()] {
-            if target_node(task, &space.primitive).is_ok() {
+            if target_params(task, &space.primitive).is_ok() {
                 return Ok(space);
             }
         }

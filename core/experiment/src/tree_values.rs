@@ -2,32 +2,48 @@
 //! its parameters by the space's names and indices.
 
 use crate::{ExperimentError, Space};
-use std::collections::BTreeMap;
-use tacdiff_core::params::ParamValue;
+use tacdiff_core::params::{ParamValue, Params};
 use tacdiff_core::task::LoadedTask;
 use tacdiff_core::tree::load::NodeKind;
 
-/// Index of the first action node running `primitive`.
-pub(crate) fn target_node(task: &LoadedTask, primitive: &str) -> Result<usize, ExperimentError> {
+/// The parameters of the first action node running `primitive`.
+pub(crate) fn target_params<'a>(
+    task: &'a LoadedTask,
+    primitive: &str,
+) -> Result<&'a Params, ExperimentError> {
     task.tree
         .nodes
         .iter()
-        .position(|n| matches!(&n.kind, NodeKind::Action { primitive: p, .. } if p == primitive))
+        .find_map(|n| match &n.kind {
+            NodeKind::Action { primitive: p, params, .. } if p == primitive => Some(params),
+            _ => None,
+        })
+        .ok_or_else(|| ExperimentError::NoTarget(primitive.to_string()))
+}
+
+/// The same, to change.
+fn target_params_mut<'a>(
+    task: &'a mut LoadedTask,
+    primitive: &str,
+) -> Result<&'a mut Params, ExperimentError> {
+    task.tree
+        .nodes
+        .iter_mut()
+        .find_map(|n| match &mut n.kind {
+            NodeKind::Action { primitive: p, params, .. } if p == primitive => Some(params),
+            _ => None,
+        })
         .ok_or_else(|| ExperimentError::NoTarget(primitive.to_string()))
 }
 
 /// Current values of the space's dimensions in the task's tree (the optimiser's start).
 pub fn current_values(task: &LoadedTask, space: &Space) -> Result<Vec<f64>, ExperimentError> {
-    let node = target_node(task, &space.primitive)?;
-    let NodeKind::Action { params, .. } = &task.tree.nodes[node].kind else {
-        return Err(ExperimentError::NoTarget(space.primitive.clone()));
-    };
-    let map: BTreeMap<&String, &ParamValue> = params.iter().collect();
+    let params = target_params(task, &space.primitive)?;
     space
         .dims
         .iter()
         .map(|d| {
-            let v = map.get(&d.param).ok_or_else(|| ExperimentError::Parameter {
+            let v = params.value(&d.param).ok_or_else(|| ExperimentError::Parameter {
                 param: d.param.clone(),
                 problem: format!("`{}` in the tree sets no such parameter", space.primitive),
             })?;
@@ -48,17 +64,13 @@ pub fn current_values(task: &LoadedTask, space: &Space) -> Result<Vec<f64>, Expe
 /// A copy of `task` with the space's values set in its tree.
 pub fn with_values(task: &LoadedTask, space: &Space, values: &[f64]) -> Result<LoadedTask, ExperimentError> {
     let mut t = task.clone();
-    let node = target_node(&t, &space.primitive)?;
-    let NodeKind::Action { params, .. } = &mut t.tree.nodes[node].kind else {
-        return Err(ExperimentError::NoTarget(space.primitive.clone()));
-    };
-    let mut map: BTreeMap<String, ParamValue> = params.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    let params = target_params_mut(&mut t, &space.primitive)?;
     for (d, &x) in space.dims.iter().zip(values) {
-        let entry = map.get_mut(&d.param).ok_or_else(|| ExperimentError::Parameter {
+        let mut entry = params.value(&d.param).cloned().ok_or_else(|| ExperimentError::Parameter {
             param: d.param.clone(),
             problem: "not set in the tree".into(),
         })?;
-        match entry {
+        match &mut entry {
             ParamValue::Scalar(s) => *s = x,
             ParamValue::Vector(v) => {
                 for &i in &d.indices {
@@ -74,8 +86,8 @@ pub fn with_values(task: &LoadedTask, space: &Space, values: &[f64]) -> Result<L
                 });
             }
         }
+        params.set(&d.param, entry);
     }
-    *params = tacdiff_core::params::Params::from_map(map);
     Ok(t)
 }
 
@@ -83,10 +95,7 @@ pub fn with_values(task: &LoadedTask, space: &Space, values: &[f64]) -> Result<L
 /// task's tree with the values set), for pasting into a tree file.
 pub fn values_yaml(task: &LoadedTask, space: &Space, values: &[f64]) -> Result<String, ExperimentError> {
     let t = with_values(task, space, values)?;
-    let node = target_node(&t, &space.primitive)?;
-    let NodeKind::Action { params, .. } = &t.tree.nodes[node].kind else {
-        return Err(ExperimentError::NoTarget(space.primitive.clone()));
-    };
+    let params = target_params(&t, &space.primitive)?;
     let touched: std::collections::BTreeSet<&str> = space.dims.iter().map(|d| d.param.as_str()).collect();
     let mut out = serde_yaml::Mapping::new();
     for (k, v) in params.iter() {
