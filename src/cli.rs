@@ -163,7 +163,7 @@ pub enum Command {
         /// Seeded trials per candidate.
         #[arg(long, default_value_t = 4)]
         seeds: usize,
-        /// First seed of the trials (kept apart from the evaluation seeds 0..99).
+        /// First seed of the trials (below the evaluation seeds, which start at 100,000).
         #[arg(long, default_value_t = 1000)]
         base_seed: u64,
         /// Parallel workers (1..=64).

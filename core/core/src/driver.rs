@@ -135,6 +135,13 @@ pub trait RobotDriver: Send {
     /// Gives the driver the run's stop flag, which a real-time driver's control thread checks
     /// beside the executor (see [`StopRequest`]).
     fn watch_stop(&mut self, _stop: &StopRequest) {}
+    /// Where the held part's frame (the TCP on the part) really is at the last `read`, when the
+    /// driver knows it and it can differ from `RobotState::pose`: a simulated part that turns in
+    /// the fingers. The success predicate and the reported depth judge this pose; the skills
+    /// and policies see only `RobotState::pose`, as on a robot. Must not allocate.
+    fn held_part_pose(&self) -> Option<Pose> {
+        None
+    }
 }
 
 /// Builds drivers of one kind from task parameters.

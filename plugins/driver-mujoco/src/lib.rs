@@ -14,7 +14,10 @@
 //! - Conventions: `RobotState::pose` is the TCP (the centre of the peg's bottom face) in the base
 //!   frame, z along the peg out of the gripper; `external_wrench` is the contact wrench on the peg
 //!   in the TCP frame about the TCP (a gravity-compensated wrist F/T reading, averaged over the
-//!   tick's substeps), with optional seeded noise and bias drift.
+//!   tick's substeps), with optional seeded noise and bias drift. With `grasp_force_n` set the
+//!   peg can turn in the fingers about its axis: `RobotState::pose` stays the hand's TCP (what the
+//!   arm's kinematics gives, as on the robot), `external_wrench` is read in that frame, and
+//!   `RobotDriver::held_part_pose` reports where the peg really is (success is judged on it).
 //! - [`export_scene`] writes the generated MJCF for MuJoCo's own tools; [`snapshot_png`] draws a
 //!   side view of a trial's state.
 //!
@@ -130,7 +133,7 @@ pub fn export_scene_seeded(
     d.read(&mut state, &mut model)?;
     let mut qa = [0.0; 7];
     qa.copy_from_slice(state.q.as_slice());
-    Ok((scene::scene_xml_with(&object, &true_hole, Some(&qa), &config.scene_options()), qa))
+    Ok((scene::scene_xml_with(&object, &true_hole, Some(&qa), &config.scene_options(&object)), qa))
 }
 
 /// [`export_scene`] for an already loaded object.
@@ -144,5 +147,5 @@ pub fn export_scene_for(object: &ObjectSpec, hole: &Pose, params: &Params) -> Re
     let q: JointVector = d.solve_ik(&target, &panda::Q_READY)?;
     let mut qa = [0.0; 7];
     qa.copy_from_slice(q.as_slice());
-    Ok(scene::scene_xml_with(object, hole, Some(&qa), &config.scene_options()))
+    Ok(scene::scene_xml_with(object, hole, Some(&qa), &config.scene_options(object)))
 }

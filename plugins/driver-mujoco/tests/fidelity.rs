@@ -137,7 +137,12 @@ fn coulomb_joint_friction_is_in_the_scene_only_when_on_and_holds_below_breakaway
     use tacdiff_driver_mujoco::scene::{SceneOptions, scene_xml_with};
     let o = object("cuboid");
     assert!(!scene_xml(&o, &nominal_hole(), None).contains("frictionloss"));
-    let on = scene_xml_with(&o, &nominal_hole(), None, &SceneOptions { joint_friction_scale: 1.0 });
+    let on = scene_xml_with(
+        &o,
+        &nominal_hole(),
+        None,
+        &SceneOptions { joint_friction_scale: 1.0, ..SceneOptions::default() },
+    );
     assert_eq!(on.matches("frictionloss=").count(), 7, "one per joint");
     assert!(on.contains("frictionloss=\"0.2109\""), "joint 7's f_c of Gaz et al. 2019");
     let free = joint7_travel(0.0);

@@ -111,7 +111,7 @@ fn every_object_scene_is_the_golden_model() {
                 format!("{stem}-chamfer-friction.xml"),
                 chamfered,
                 None,
-                SceneOptions { joint_friction_scale: 0.5 },
+                SceneOptions { joint_friction_scale: 0.5, ..SceneOptions::default() },
             ),
         ];
         for (name, obj, start, opts) in cases {

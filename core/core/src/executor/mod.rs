@@ -489,7 +489,8 @@ impl Executor {
             if self.loop_state.stop.is_some() {
                 continue;
             }
-            if self.config.success.reached(&judged_hole, &self.loop_state.state.pose) {
+            let part = self.driver.held_part_pose().unwrap_or(self.loop_state.state.pose);
+            if self.config.success.reached(&judged_hole, &part) {
                 match self.extra_condition_holds() {
                     Ok(true) => {
                         reason = EndReason::Success;
@@ -524,7 +525,8 @@ impl Executor {
         if let Some(rt) = ls.realtime_policy.take() {
             self.policy = rt.stop();
         }
-        let err = goal_error(&judged_hole, &ls.state.pose, self.config.success.depth_m);
+        let part = self.driver.held_part_pose().unwrap_or(ls.state.pose);
+        let err = goal_error(&judged_hole, &part, self.config.success.depth_m);
         let node = last_leaf.and_then(|(leaf, _)| self.tree.leaf_node(leaf));
         let context = EndContext {
             node: node.map(|n| n.label.clone()),
@@ -539,7 +541,7 @@ impl Executor {
             reason,
             time_s: ticks as f64 * ls.period_s,
             ticks,
-            depth_m: depth(&judged_hole, &ls.state.pose),
+            depth_m: depth(&judged_hole, &part),
             goal_error: err.into(),
             timer: ls.timer.clone(),
             inferences: ls.virtual_policy.inferences,

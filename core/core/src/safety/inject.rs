@@ -191,6 +191,9 @@ impl RobotDriver for FaultyDriver {
     fn watch_stop(&mut self, stop: &crate::stop::StopRequest) {
         self.inner.watch_stop(stop);
     }
+    fn held_part_pose(&self) -> Option<crate::spatial::Pose> {
+        self.inner.held_part_pose()
+    }
 }
 
 struct FaultyFilter {

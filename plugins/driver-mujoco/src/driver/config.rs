@@ -123,6 +123,23 @@ const JOINT_COULOMB_FRICTION: Param<f64> = Param::scalar(
     "Scale on the Panda's Coulomb joint friction identified by Gaz et al. 2019 (0.15-0.36 Nm), as MuJoCo frictionloss (0: none, 1: as identified)",
 );
 
+const GRASP_FORCE: Param<f64> = Param::scalar(
+    "grasp_force_n",
+    "N",
+    0.0,
+    0.0,
+    140.0,
+    "Grasp: force each finger presses on the peg; with it the peg turns in the fingers once the torque about its axis exceeds grasp_friction * grasp_force_n * the peg's width (0: welded to the hand; the Franka Hand's continuous grasp force is 70 N)",
+);
+const GRASP_FRICTION: Param<f64> = Param::scalar(
+    "grasp_friction",
+    "1",
+    0.3,
+    0.0,
+    2.0,
+    "Grasp: Coulomb friction between the finger pads and the peg (used when grasp_force_n > 0; 0.3 is the scene's part friction, an assumption: no measurement of the Franka fingertips was found)",
+);
+
 /// The driver's parameters (task file: `driver: {plugin: mujoco, ...}`).
 pub const PARAMS: &[ParamSpec] = &[
     OBJECT_FILE.spec(),
@@ -139,6 +156,8 @@ pub const PARAMS: &[ParamSpec] = &[
     PEG_CHAMFER.spec(),
     HOLE_CHAMFER.spec(),
     JOINT_COULOMB_FRICTION.spec(),
+    GRASP_FORCE.spec(),
+    GRASP_FRICTION.spec(),
 ];
 
 /// Driver settings (what [`PARAMS`] resolve to).
@@ -170,6 +189,10 @@ pub struct DriverConfig {
     pub hole_chamfer_m: f64,
     /// Scale on the identified Coulomb joint friction (0: none).
     pub joint_coulomb_friction: f64,
+    /// Force of each finger on the peg [N] (0: the peg is welded to the hand).
+    pub grasp_force_n: f64,
+    /// Friction coefficient between finger pads and peg.
+    pub grasp_friction: f64,
 }
 
 impl Default for DriverConfig {
@@ -197,12 +220,26 @@ impl DriverConfig {
             peg_chamfer_m: p.get(PEG_CHAMFER),
             hole_chamfer_m: p.get(HOLE_CHAMFER),
             joint_coulomb_friction: p.get(JOINT_COULOMB_FRICTION),
+            grasp_force_n: p.get(GRASP_FORCE),
+            grasp_friction: p.get(GRASP_FRICTION),
         }
     }
 
-    /// The scene options these settings ask for.
-    pub fn scene_options(&self) -> scene::SceneOptions {
-        scene::SceneOptions { joint_friction_scale: self.joint_coulomb_friction }
+    /// The scene options these settings ask for, for `object` (its width sets the lever of
+    /// the grasp's friction).
+    pub fn scene_options(&self, object: &ObjectSpec) -> scene::SceneOptions {
+        scene::SceneOptions {
+            joint_friction_scale: self.joint_coulomb_friction,
+            grasp_yaw_slip_nm: self.grasp_yaw_slip_nm(object),
+        }
+    }
+
+    /// Torque about the peg's axis at which it turns in the fingers [Nm] (0: welded). Two pads
+    /// across the peg's width w, each pressing with F_g, slide in opposite directions when the
+    /// peg turns: mu F_g w/2 each, about the axis (point contacts at the faces' centres; a pad's
+    /// extent along the face only adds to it).
+    pub fn grasp_yaw_slip_nm(&self, object: &ObjectSpec) -> f64 {
+        self.grasp_friction * self.grasp_force_n * object.min_width()
     }
 
     /// The object as this driver simulates it: the chamfers set here replace the file's.
@@ -239,6 +276,8 @@ impl DriverConfig {
             ("peg_chamfer_m", self.peg_chamfer_m),
             ("hole_chamfer_m", self.hole_chamfer_m),
             ("joint_coulomb_friction", self.joint_coulomb_friction),
+            ("grasp_force_n", self.grasp_force_n),
+            ("grasp_friction", self.grasp_friction),
         ];
         for (n, v) in vals {
             if !(v.is_finite() && v >= 0.0) {

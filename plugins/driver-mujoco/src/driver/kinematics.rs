@@ -58,8 +58,8 @@ impl MujocoDriver {
 
     /// Base-frame Jacobian of the TCP at the current kinematics (allocation-free).
     pub(super) fn tcp_jacobian(&mut self) -> Jacobian {
-        let p = self.data.xpos()[self.peg_body];
-        // SAFETY: the buffers hold 3 * nv values (nv == JOINTS, checked in new); the body id is valid.
+        let p = self.data.xpos()[self.tcp_body];
+        // SAFETY: the buffers hold 3 * MAX_DOF >= 3 * nv values (nv checked in new); the body id is valid.
         unsafe {
             mj_jac(
                 self.data.model().ffi(),
@@ -67,14 +67,15 @@ impl MujocoDriver {
                 self.jacp.as_mut_ptr(),
                 self.jacr.as_mut_ptr(),
                 &p,
-                self.peg_body as i32,
+                self.tcp_body as i32,
             );
         }
+        let nv = self.nv;
         let mut j = Jacobian::zeros();
         for r in 0..3 {
             for c in 0..JOINTS {
-                j[(r, c)] = self.jacp[r * JOINTS + c];
-                j[(r + 3, c)] = self.jacr[r * JOINTS + c];
+                j[(r, c)] = self.jacp[r * nv + c];
+                j[(r + 3, c)] = self.jacr[r * nv + c];
             }
         }
         j
@@ -96,8 +97,9 @@ impl MujocoDriver {
             }
             let m = self.data.model().body_mass()[b];
             let f = -m * self.gravity_vec;
+            let nv = self.nv;
             for c in 0..JOINTS {
-                g[c] += self.jacp[c] * f.x + self.jacp[JOINTS + c] * f.y + self.jacp[2 * JOINTS + c] * f.z;
+                g[c] += self.jacp[c] * f.x + self.jacp[nv + c] * f.y + self.jacp[2 * nv + c] * f.z;
             }
         }
         g

@@ -37,15 +37,21 @@ pub struct MujocoDriver {
     nominal_hole: Pose,
     true_hole: Pose,
     data: MjData<Box<MjModel>>,
+    /// The peg's body (its frame: where the peg really is).
     peg_body: usize,
+    /// The nominal TCP: the frame the arm's kinematics reports (the peg's body when the peg is
+    /// welded to the hand; the grip frame when it can turn in the fingers).
+    tcp_body: usize,
+    /// MuJoCo's degrees of freedom: the arm's, plus the grasp's yaw when it can slip.
+    nv: usize,
     hole_mocap: usize,
     peg_geoms: (i32, i32),
     dyn_bodies: Vec<usize>,
     gravity_vec: Vector3<f64>,
-    // Per-tick buffers (preallocated; read/write never allocate).
-    jacp: [f64; 3 * JOINTS],
-    jacr: [f64; 3 * JOINTS],
-    mbuf: [f64; JOINTS * JOINTS],
+    // Per-tick buffers (preallocated; read/write never allocate), sized for the largest scene.
+    jacp: [f64; 3 * MAX_DOF],
+    jacr: [f64; 3 * MAX_DOF],
+    mbuf: [f64; MAX_DOF * MAX_DOF],
     last_cmd: JointVector,
     last_applied: JointVector,
     gravity: JointVector,
@@ -59,6 +65,9 @@ pub struct MujocoDriver {
     warnings0: [i32; 3],
 }
 
+/// Degrees of freedom of the largest scene: the arm's 7 and the grasp's yaw.
+const MAX_DOF: usize = JOINTS + 1;
+
 pub(super) fn setup(msg: impl Into<String>) -> DriverError {
     DriverError::Setup(msg.into())
 }
@@ -69,7 +78,7 @@ impl MujocoDriver {
         config.check().map_err(setup)?;
         let object = config.apply(&object).map_err(setup)?;
         crate::prefilter::install();
-        let xml = scene::scene_xml_with(&object, &hole, None, &config.scene_options());
+        let xml = scene::scene_xml_with(&object, &hole, None, &config.scene_options(&object));
         let model = MjModel::from_xml_string(&xml)
             .map_err(|e| setup(format!("MuJoCo rejected the generated scene: {e:?}")))?;
         let model = Box::new(model);
@@ -81,9 +90,19 @@ impl MujocoDriver {
             .ok_or_else(|| setup("scene has no hole body"))?;
         let hole_mocap = usize::try_from(model.body_mocapid()[hole_body])
             .map_err(|_| setup("hole body is not a mocap body"))?;
-        if model.ffi().nv as usize != JOINTS {
-            return Err(setup(format!("scene has {} degrees of freedom, expected {JOINTS}", model.ffi().nv)));
+        let slips = model.name_to_id(MjtObjBase::mjOBJ_JOINT, scene::GRASP_YAW_JOINT).is_some();
+        let nv = model.ffi().nv as usize;
+        let expected = if slips { JOINTS + 1 } else { JOINTS };
+        if nv != expected {
+            return Err(setup(format!("scene has {nv} degrees of freedom, expected {expected}")));
         }
+        let tcp_body = if slips {
+            model
+                .name_to_id(MjtObjBase::mjOBJ_BODY, scene::GRIP_BODY)
+                .ok_or_else(|| setup("scene has a grasp joint but no grip body"))?
+        } else {
+            peg_body
+        };
         let geom_body = model.geom_bodyid();
         let peg_ids: Vec<i32> =
             (0..geom_body.len()).filter(|&g| geom_body[g] as usize == peg_body).map(|g| g as i32).collect();
@@ -104,13 +123,15 @@ impl MujocoDriver {
             true_hole: hole,
             data,
             peg_body,
+            tcp_body,
+            nv,
             hole_mocap,
             peg_geoms: (lo, hi),
             dyn_bodies,
             gravity_vec,
-            jacp: [0.0; 3 * JOINTS],
-            jacr: [0.0; 3 * JOINTS],
-            mbuf: [0.0; JOINTS * JOINTS],
+            jacp: [0.0; 3 * MAX_DOF],
+            jacr: [0.0; 3 * MAX_DOF],
+            mbuf: [0.0; MAX_DOF * MAX_DOF],
             last_cmd: JointVector::zeros(),
             last_applied: JointVector::zeros(),
             gravity: JointVector::zeros(),
@@ -157,19 +178,30 @@ impl MujocoDriver {
         self.ticks as f64 * PERIOD_S
     }
 
-    /// The peg (TCP) pose in the base frame, from the simulator's current state.
+    /// The TCP pose in the base frame as the arm's kinematics gives it (what the robot
+    /// reports), from the simulator's current state.
     pub fn tcp_pose(&self) -> Pose {
-        let p = self.data.xpos()[self.peg_body];
-        let q = self.data.xquat()[self.peg_body];
+        self.body_pose(self.tcp_body)
+    }
+
+    /// The peg's true pose in the base frame: the TCP's, turned by the slip in the fingers
+    /// when the grasp can slip (`grasp_force_n`).
+    pub fn peg_pose(&self) -> Pose {
+        self.body_pose(self.peg_body)
+    }
+
+    fn body_pose(&self, body: usize) -> Pose {
+        let p = self.data.xpos()[body];
+        let q = self.data.xquat()[body];
         Isometry3::from_parts(
             Translation3::new(p[0], p[1], p[2]),
             UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3])),
         )
     }
 
-    /// The peg (TCP) pose in the true hole frame; its z is the insertion depth.
+    /// The peg's true pose in the true hole frame; its z is the insertion depth.
     pub fn peg_in_hole(&self) -> Pose {
-        self.true_hole.inverse() * self.tcp_pose()
+        self.true_hole.inverse() * self.peg_pose()
     }
 
     /// Insertion depth of the TCP in the true hole frame [m] (negative above the entry).
@@ -294,8 +326,12 @@ impl RobotDriver for MujocoDriver {
         state.tau_measured = self.last_applied;
         state.external_wrench = self.wrench + self.ft_bias + self.ft_noise;
 
-        self.data.full_m(&mut self.mbuf).map_err(|e| DriverError::Fault(format!("mass matrix: {e:?}")))?;
-        model.mass = JointMatrix::from_row_slice(&self.mbuf);
+        let nv = self.nv;
+        self.data
+            .full_m(&mut self.mbuf[..nv * nv])
+            .map_err(|e| DriverError::Fault(format!("mass matrix: {e:?}")))?;
+        // The arm's block: the grasp's yaw (a few grams of peg about its axis) is not the arm's.
+        model.mass = JointMatrix::from_fn(|r, c| self.mbuf[r * nv + c]);
         model.gravity = self.gravity;
         for (i, b) in self.data.qfrc_bias().iter().take(JOINTS).enumerate() {
             model.coriolis[i] = b - self.gravity[i];
@@ -345,6 +381,11 @@ impl RobotDriver for MujocoDriver {
 
     fn finish_trial(&mut self) {
         self.last_cmd = JointVector::zeros();
+    }
+
+    fn held_part_pose(&self) -> Option<Pose> {
+        // Only a grasp that can slip puts the peg anywhere but at the reported TCP.
+        (self.tcp_body != self.peg_body).then(|| self.peg_pose())
     }
 }
 

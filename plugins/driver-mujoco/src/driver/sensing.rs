@@ -17,8 +17,10 @@ impl MujocoDriver {
         if ncon == 0 {
             return;
         }
-        let p = d.xpos()[self.peg_body];
-        let m = d.xmat()[self.peg_body];
+        // The sensor sits on the arm: the wrench in the nominal TCP frame (the peg's, unless it
+        // has turned in the fingers), about the TCP (on the peg's axis either way).
+        let p = d.xpos()[self.tcp_body];
+        let m = d.xmat()[self.tcp_body];
         let tcp = Vector3::new(p[0], p[1], p[2]);
         // xmat is row-major: R[r][c] = m[3r + c]; columns are the TCP axes in the base frame.
         let r = Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]);

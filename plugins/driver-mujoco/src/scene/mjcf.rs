@@ -23,7 +23,16 @@ fn v3(v: &[f64; 3]) -> String {
 pub struct SceneOptions {
     /// Scale on the Panda's identified Coulomb joint friction [`panda::COULOMB`] (0: none).
     pub joint_friction_scale: f64,
+    /// Torque about the peg's axis at which the peg turns in the fingers [Nm] (0: the peg is
+    /// welded to the hand). Written as a hinge at the TCP with that dry friction.
+    pub grasp_yaw_slip_nm: f64,
 }
+
+/// Name of the hinge that lets the peg turn in the fingers (present when the grasp can slip).
+pub const GRASP_YAW_JOINT: &str = "grasp_yaw";
+/// Name of the body at the nominal TCP (the hand's frame where the peg is held) when the peg
+/// can turn in the fingers; otherwise the peg body is that frame.
+pub const GRIP_BODY: &str = "grip";
 
 /// An MJCF document being written. The writes go to a `Vec` and cannot fail, so their results
 /// are dropped.
@@ -259,7 +268,26 @@ pub fn scene_xml_with(
         x.empty("geom", &[("type", "box"), ("pos", &pos), ("size", "0.01 0.01 0.022"), ("group", "1")]);
     }
     let tip = panda::HAND_TCP_D + l - obj.grasp_depth_m;
-    x.start("body", &[("name", names::PEG), ("pos", &format!("0 0 {tip}"))]);
+    let slips = opts.grasp_yaw_slip_nm > 0.0;
+    if slips {
+        // The grip frame stays with the hand (the TCP the robot's kinematics reports); the peg
+        // turns about its own axis against the fingers' dry friction. The friction constraint
+        // gets the contacts' stiff solver reference: the peg's yaw inertia is tiny.
+        x.start("body", &[("name", GRIP_BODY), ("pos", &format!("0 0 {tip}"))]);
+        x.start("body", &[("name", names::PEG)]);
+        x.empty(
+            "joint",
+            &[
+                ("name", GRASP_YAW_JOINT),
+                ("type", "hinge"),
+                ("axis", "0 0 1"),
+                ("frictionloss", &opts.grasp_yaw_slip_nm.to_string()),
+                ("solreffriction", SOLREF),
+            ],
+        );
+    } else {
+        x.start("body", &[("name", names::PEG), ("pos", &format!("0 0 {tip}"))]);
+    }
     // The straight part spans z in [-l, -c]; a chamfered tip (a convex frustum) fills [-c, 0].
     let (zc, hl) = (-0.5 * (l + c), 0.5 * (l - c));
     let centre = format!("0 0 {zc}");
@@ -326,13 +354,16 @@ pub fn scene_xml_with(
         );
     }
     x.empty("site", &[("name", "tcp"), ("size", "0.002"), ("rgba", "1 0 0 1")]);
-    // Close peg, hand, links 7..1.
-    for _ in 0..9 {
+    // Close peg (and grip), hand, links 7..1.
+    for _ in 0..(if slips { 10 } else { 9 }) {
         x.end("body");
     }
     x.end("worldbody");
     if let Some(q) = start_q {
-        let qs: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+        let mut qs: Vec<String> = q.iter().map(|v| v.to_string()).collect();
+        if slips {
+            qs.push("0".into());
+        }
         x.start("keyframe", &[]);
         x.empty(
             "key",

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 use std::fmt::Write;
 
 mod mjcf;
-pub use mjcf::{SceneOptions, scene_xml, scene_xml_with};
+pub use mjcf::{GRASP_YAW_JOINT, GRIP_BODY, SceneOptions, scene_xml, scene_xml_with};
 
 /// Simulation timestep [s] (4 substeps per 1 ms control tick).
 pub const TIMESTEP: f64 = 0.00025;
