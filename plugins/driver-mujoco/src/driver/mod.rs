@@ -204,7 +204,8 @@ impl MujocoDriver {
         self.true_hole.inverse() * self.peg_pose()
     }
 
-    /// Insertion depth of the TCP in the true hole frame [m] (negative above the entry).
+    /// Insertion depth of the peg's tip in the true hole frame [m] (negative above the entry;
+    /// the TCP's too: the grasp turns the peg about the TCP's axis only).
     pub fn insertion_depth(&self) -> f64 {
         self.peg_in_hole().translation.z
     }
@@ -330,7 +331,7 @@ impl RobotDriver for MujocoDriver {
         self.data
             .full_m(&mut self.mbuf[..nv * nv])
             .map_err(|e| DriverError::Fault(format!("mass matrix: {e:?}")))?;
-        // The arm's block: the grasp's yaw (a few grams of peg about its axis) is not the arm's.
+        // The arm's block: the grasp's yaw (the peg's own inertia about its axis) is not the arm's.
         model.mass = JointMatrix::from_fn(|r, c| self.mbuf[r * nv + c]);
         model.gravity = self.gravity;
         for (i, b) in self.data.qfrc_bias().iter().take(JOINTS).enumerate() {
