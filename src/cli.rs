@@ -652,6 +652,19 @@ pub enum ModelCommand {
         #[arg(short, long, default_value = "denoise.png")]
         out: PathBuf,
     },
+    /// Write a project model's weights with another element type, the config JSON beside it.
+    /// f16 halves the file (each weight rounded to nearest; every backend reads it back as f32).
+    /// Example: tacdiff model convert out/models/df4/model.safetensors --dtype f16 --out trees/models/df4/model.safetensors
+    Convert {
+        /// The model file (.safetensors with its config beside it).
+        model: PathBuf,
+        /// Element type of the written weights.
+        #[arg(long, value_enum)]
+        dtype: WeightDtypeArg,
+        /// The file to write (its config JSON is written beside it); refused if it is MODEL.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Run K actions for one observation and print {"mean": [6], "std": [6], "backend": ...}.
     /// MODEL is a project model (.safetensors with its config beside it) or a released .onnx graph.
     Eval {
@@ -673,6 +686,15 @@ pub enum ModelCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// The element type `tacdiff model convert` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WeightDtypeArg {
+    /// 32-bit floats (exact).
+    F32,
+    /// 16-bit IEEE half floats (half the size).
+    F16,
 }
 
 /// Which action column of a dataset to learn or replay.

@@ -278,6 +278,42 @@ fn model_eval_refuses_bad_input_cleanly() {
 }
 
 #[test]
+fn model_convert_writes_f16_weights_that_sample_like_the_f32_ones() {
+    let dir = std::env::temp_dir().join(format!("tacdiff-convert-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("trees/models/cuboid-df1-pose/model.safetensors");
+    let out16 = dir.join("df1-f16/model.safetensors");
+    let (src_s, out_s) = (src.display().to_string(), out16.display().to_string());
+    let out = tacdiff(&["model", "convert", &src_s, "--dtype", "f16", "--out", &out_s]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("F16"), "{}", text(&out.stdout));
+    assert!(dir.join("df1-f16/model.json").exists());
+    let (n32, n16) =
+        (std::fs::metadata(&src).expect("f32").len(), std::fs::metadata(&out16).expect("f16").len());
+    assert!(n16 * 100 < n32 * 52, "{n16} bytes against {n32}");
+    // The same seeded samples from both files: means within the f16 rounding's effect.
+    // Its layout (model.json): per observation F_ext, the twist, the pose and the clock (19).
+    let one = "0,0,-8,0,0,0,0,0,0,0,0,0,0,0,0.001,0,0,0,0.5";
+    let obs = format!("{one},{one}");
+    let mean = |m: &str| -> Vec<f64> {
+        let out = tacdiff(&["model", "eval", m, "--obs", &obs, "--samples", "200", "--json"]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&out.stdout)).expect("json");
+        v["mean"].as_array().expect("mean").iter().map(|x| x.as_f64().expect("number")).collect()
+    };
+    let (a, b) = (mean(&src_s), mean(&out_s));
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 0.05 * (1.0 + x.abs()), "f32 {a:?} against f16 {b:?}");
+    }
+    // Onto itself: refused, the file untouched.
+    let out = tacdiff(&["model", "convert", &out_s, "--dtype", "f32", "--out", &out_s]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("is the model itself"), "{}", text(&out.stderr));
+    assert_eq!(std::fs::metadata(&out16).expect("f16").len(), n16);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn model_eval_runs_a_released_graph_natively() {
     let released = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../shared/reference/tacdiffusion-onnx/TacDiffusion_model_128.onnx");

@@ -187,6 +187,35 @@ fn a_policy_is_given_its_clock_and_the_pose_now_and_six_ticks_back() {
 }
 
 #[test]
+fn a_policy_taken_on_again_starts_its_clock_at_zero() {
+    let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut reg = registry(&calls);
+    reg.add_policy(Arc::new(ProbeFactory(seen.clone())), PluginSource::BuiltIn);
+    // Two tries: approach, contact, then the policy for 0.5 s (the hole is 3 mm off: no success).
+    let tree = format!(
+        "root:\n  retry:\n    attempts: 2\n    child:\n      sequence:\n        - subtree: {}\n        \
+         - timeout: {{seconds: 0.5, child: {{action: {{primitive: policy_insert}}}}}}\n",
+        trees().join("approach-contact.yaml").display()
+    );
+    let body = diffusion_task_with_tree(&tree)
+        .replace("backend: push\n  rate_hz: 100", "backend: probe\n  rate_hz: 1000");
+    let task = load_task(&task_file(&body), &[], &mut reg).expect("task loads");
+    let mut exec = task.build_executor(&reg, true).expect("builds");
+    exec.run_trial(3).expect("runs");
+    let clocks: Vec<f64> = seen.lock().expect("lock").iter().map(|c| c.0).collect();
+    let starts: Vec<usize> = (0..clocks.len()).filter(|&k| clocks[k] == 0.0).collect();
+    assert_eq!(starts.len(), 2, "hand-overs at calls {starts:?} of {}", clocks.len());
+    // Each engagement's clock counts its own ticks from zero to about the 0.5 s timeout.
+    for (i, &k) in starts.iter().enumerate() {
+        let end = starts.get(i + 1).copied().unwrap_or(clocks.len());
+        let last = clocks[end - 1];
+        assert!((0.45..0.5).contains(&last), "engagement {i} ends at clock {last}");
+        assert!(clocks[k..end].windows(2).all(|w| w[1] > w[0]), "engagement {i}'s clock does not rise");
+    }
+}
+
+#[test]
 fn the_hold_filter_passes_the_staircase_through() {
     let calls = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut reg = registry(&calls);

@@ -115,7 +115,7 @@ fn replay_task(dir: &Path, tree: &Path, dataset: &Path, column: &str) -> PathBuf
          object: {}\n\
          hole:\n  position_m: [0.5, 0.0, 0.1]\n\
          tree: {}\n\
-         policy:\n  backend: replay\n  rate_hz: 1000\n  params:\n    dataset: {}\n    action: {column}\n    rate_hz: 1000\n\
+         policy:\n  backend: replay\n  rate_hz: 1000\n  params:\n    dataset: {}\n    action: {column}\n    rate_hz: 1000\n    hold_last: true\n\
          filter:\n  plugin: hold\n\
          success:\n  depth_m: 0.02\n\
          time_limit_s: 15\n",
@@ -221,9 +221,9 @@ fn the_equivalent_action_replays_the_expert_and_the_feed_forward_does_not() {
          TCP deviation over 0.5 s after the switch: max {worst:.3e} mm, median {median:.3e} mm"
     );
     assert_eq!(se, n, "the expert itself succeeded on {se}/{n}");
-    // Measured on seeds 0-19 (release): 17/20, the three others diverging in the slide and
-    // still short of the depth when the recording ends.
-    assert!(sq * 5 >= n * 4, "a_eq replay succeeded on {sq}/{n}");
+    // Measured on seeds 0-19: 20/20 (max deviation 1.0e-4 mm). Without `hold_last`, 17/20: three
+    // replays lag the recording by a few ticks and are still short of the depth when it ends.
+    assert!(sq * 20 >= n * 19, "a_eq replay succeeded on {sq}/{n}");
     assert!(worst < 1e-3, "a_eq replay left the expert's TCP by {worst} mm within 0.5 s");
     assert!(sf * 5 <= n && sf < sq, "feed_forward replay succeeded on {sf}/{n}");
     let _ = std::fs::remove_dir_all(&dir);
@@ -294,6 +294,29 @@ fn the_replay_backend_refuses_what_it_cannot_play() {
     let v: Value = serde_json::from_slice(&out.stdout).expect("json");
     let reason = v["results"][0]["reason"]["text"].as_str().unwrap_or_default().to_string();
     assert!(reason.contains("no episode of the dataset was recorded from seed 50"), "{reason}");
+    // Past the recording's end: an error naming the frames, or with `hold_last` the last action
+    // again (the trial then ends for another reason).
+    let past_end = |extra: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_tacdiff"))
+            .args([
+                "run",
+                &task("feed_forward", extra, &policy_only),
+                "--trials",
+                "1",
+                "--seed",
+                "0",
+                "--json",
+            ])
+            .current_dir(root())
+            .output()
+            .expect("tacdiff runs");
+        let v: Value = serde_json::from_slice(&out.stdout).expect("json");
+        v["results"][0]["reason"]["text"].as_str().unwrap_or_default().to_string()
+    };
+    let reason = past_end(", from_primitive: contact");
+    assert!(reason.contains("frames after the hand-over; call"), "{reason}");
+    let reason = past_end(", from_primitive: contact, hold_last: true");
+    assert!(!reason.contains("frames after the hand-over") && !reason.is_empty(), "{reason}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

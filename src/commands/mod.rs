@@ -163,6 +163,7 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<ExitCode> {
             crate::cli::ModelCommand::Eval { model: m, obs, samples, seed, backend, json: _ } => {
                 model::eval(&m, &obs, samples, seed, &backend)
             }
+            crate::cli::ModelCommand::Convert { model: m, dtype, out } => model::convert(&m, dtype, &out),
             crate::cli::ModelCommand::PlotDenoise { model: m, obs, samples, seed, out } => {
                 denoise::plot_denoise(&m, obs.as_deref(), samples, seed, &out)
             }

@@ -1,6 +1,7 @@
 //! `tacdiff bench inference` and `tacdiff model eval`: the diffusion policy's speed and its
 //! action distribution, on the project's models and on the authors' released graphs.
 
+use anyhow::Context;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use tacdiff_diffusion_model::Model;
@@ -183,6 +184,42 @@ fn rates(seconds: f64, mut act: impl FnMut() -> anyhow::Result<()>) -> anyhow::R
     rates.sort_by(|a, b| a.total_cmp(b));
     let q = |f: f64| rates[((rates.len() - 1) as f64 * f).round() as usize];
     Ok((q(0.5), q(0.1), q(0.9), rates.len()))
+}
+
+/// `tacdiff model convert`.
+pub fn convert(model: &Path, dtype: crate::cli::WeightDtypeArg, out: &Path) -> anyhow::Result<ExitCode> {
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same(model, out) {
+        return Err(anyhow::anyhow!("--out {} is the model itself; write another file", out.display()));
+    }
+    let m = load_model(model)?;
+    let dtype = match dtype {
+        crate::cli::WeightDtypeArg::F32 => tacdiff_diffusion_model::WeightDtype::F32,
+        crate::cli::WeightDtypeArg::F16 => tacdiff_diffusion_model::WeightDtype::F16,
+    };
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    m.save_as(out, dtype).with_context(|| format!("writing {}", out.display()))?;
+    // What the rounding did: the largest change of any weight, read back as every backend reads it.
+    let back = load_model(out)?;
+    let mut worst = 0.0f32;
+    for ((_, _, a), (_, _, b)) in m.tensors().into_iter().zip(back.tensors()) {
+        for (x, y) in a.iter().zip(b.iter()) {
+            worst = worst.max((x - y).abs() / x.abs().max(1e-3));
+        }
+    }
+    let bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "wrote {} ({bytes} bytes, {:?}) and {}; largest relative change of a weight {worst:.2e}",
+        out.display(),
+        dtype,
+        tacdiff_diffusion_model::config_path(out).display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// One sampled action per call.

@@ -12,8 +12,9 @@ pub type PolicyOutput = [f32; 6];
 /// model configurations; the paper's models ignore it).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PolicyContext {
-    /// The policy's clock: seconds since its first call in the trial (the hand-over to the
-    /// policy primitive) [s]. The previous observation is `PREVIOUS_OFFSET` ticks older.
+    /// The policy's clock: seconds since its first call after the hand-over (the first tick
+    /// of a run of ticks in which a primitive asks for the policy; a retried `policy_insert`
+    /// behind `approach` and `contact` starts it again) [s]. The previous observation is `PREVIOUS_OFFSET` ticks older.
     pub clock_s: f64,
     /// The TCP pose in the nominal hole frame at the current observation (position [m],
     /// rotation vector [rad]).

@@ -46,7 +46,7 @@ pub enum ModelError {
         expected: Vec<usize>,
     },
     /// A weight is stored with an unsupported element type.
-    #[error("weight `{name}` has element type {dtype}, only F32 is supported")]
+    #[error("weight `{name}` has element type {dtype}, only F32 and F16 are supported")]
     Dtype {
         /// The tensor.
         name: String,

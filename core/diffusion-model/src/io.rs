@@ -1,5 +1,6 @@
-//! Weight files: safetensors (F32 tensors named as in [`crate::layout`]) with the config as JSON
-//! beside it (`model.safetensors` -> `model.json`) and also in the file's metadata under
+//! Weight files: safetensors (F32 tensors named as in [`crate::layout`], or F16 to halve a large
+//! model's file: read back as f32, each weight then rounded to 11 significant bits) with the config
+//! as JSON beside it (`model.safetensors` -> `model.json`) and also in the file's metadata under
 //! `tacdiff.config`. On load the JSON file beside wins; without it the metadata is used.
 
 use crate::{Model, ModelConfig, ModelError};
@@ -10,6 +11,37 @@ use std::path::{Path, PathBuf};
 
 /// Metadata key holding the config JSON.
 pub const CONFIG_METADATA_KEY: &str = "tacdiff.config";
+
+/// The element type a weight file stores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WeightDtype {
+    /// 32-bit floats: the weights exactly.
+    F32,
+    /// 16-bit floats (IEEE half): half the size, each weight rounded to nearest.
+    F16,
+}
+
+impl WeightDtype {
+    fn of(d: Dtype) -> Option<Self> {
+        match d {
+            Dtype::F32 => Some(Self::F32),
+            Dtype::F16 => Some(Self::F16),
+            _ => None,
+        }
+    }
+}
+
+/// A tensor's values as f32, from F32 or F16 little-endian bytes.
+fn decode(dtype: WeightDtype, data: &[u8]) -> Vec<f32> {
+    match dtype {
+        WeightDtype::F32 => {
+            data.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect()
+        }
+        WeightDtype::F16 => {
+            data.chunks_exact(2).map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32()).collect()
+        }
+    }
+}
 
 /// The config file that belongs to a weight file.
 pub fn config_path(weights: &Path) -> PathBuf {
@@ -70,29 +102,37 @@ impl Model {
             if name.ends_with("num_batches_tracked") {
                 continue;
             }
-            if view.dtype() != Dtype::F32 {
-                return Err(ModelError::Dtype {
-                    name: name.to_string(),
-                    dtype: format!("{:?}", view.dtype()),
-                });
-            }
-            let data: Vec<f32> =
-                view.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
-            tensors.insert(name.to_string(), (view.shape().to_vec(), data));
+            let dtype = WeightDtype::of(view.dtype()).ok_or_else(|| ModelError::Dtype {
+                name: name.to_string(),
+                dtype: format!("{:?}", view.dtype()),
+            })?;
+            tensors.insert(name.to_string(), (view.shape().to_vec(), decode(dtype, view.data())));
         }
         Self::from_tensors(&cfg, &tensors)
     }
 
-    /// Serialises to safetensors bytes (config in the metadata).
+    /// Serialises to safetensors bytes (config in the metadata), F32.
     pub fn to_safetensors_bytes(&self) -> Result<Vec<u8>, ModelError> {
-        let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = self
-            .tensors()
-            .into_iter()
-            .map(|(n, s, d)| (n, s, d.iter().flat_map(|v| v.to_le_bytes()).collect()))
-            .collect();
+        self.to_safetensors_bytes_as(WeightDtype::F32)
+    }
+
+    /// Serialises to safetensors bytes storing every tensor as `dtype`.
+    pub fn to_safetensors_bytes_as(&self, dtype: WeightDtype) -> Result<Vec<u8>, ModelError> {
+        let encode = |d: &[f32]| -> Vec<u8> {
+            match dtype {
+                WeightDtype::F32 => d.iter().flat_map(|v| v.to_le_bytes()).collect(),
+                WeightDtype::F16 => d.iter().flat_map(|v| half::f16::from_f32(*v).to_le_bytes()).collect(),
+            }
+        };
+        let bytes: Vec<(String, Vec<usize>, Vec<u8>)> =
+            self.tensors().into_iter().map(|(n, s, d)| (n, s, encode(d))).collect();
+        let st_dtype = match dtype {
+            WeightDtype::F32 => Dtype::F32,
+            WeightDtype::F16 => Dtype::F16,
+        };
         let mut views = Vec::with_capacity(bytes.len());
         for (n, s, d) in &bytes {
-            let v = TensorView::new(Dtype::F32, s.clone(), d)
+            let v = TensorView::new(st_dtype, s.clone(), d)
                 .map_err(|e| ModelError::Corrupt { path: n.clone(), reason: format!("{e:?}") })?;
             views.push((n.clone(), v));
         }
@@ -101,9 +141,14 @@ impl Model {
             .map_err(|e| ModelError::Corrupt { path: "<serialise>".into(), reason: format!("{e:?}") })
     }
 
-    /// Writes `path` (safetensors) and the config JSON beside it.
+    /// Writes `path` (safetensors, F32) and the config JSON beside it.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        let bytes = self.to_safetensors_bytes()?;
+        self.save_as(path, WeightDtype::F32)
+    }
+
+    /// Writes `path` (safetensors, every tensor as `dtype`) and the config JSON beside it.
+    pub fn save_as(&self, path: &Path, dtype: WeightDtype) -> Result<(), ModelError> {
+        let bytes = self.to_safetensors_bytes_as(dtype)?;
         std::fs::write(path, bytes).map_err(|e| io_err(path, e))?;
         let cfg = config_path(path);
         std::fs::write(&cfg, self.config.to_json() + "\n").map_err(|e| io_err(&cfg, e))
@@ -111,14 +156,14 @@ impl Model {
 }
 
 /// The config of `path` (safetensors) and of the file beside it, checked against the weights'
-/// header (every tensor the config implies present with its shape, F32) as [`Model::load`] does,
-/// without building the model.
+/// header (every tensor the config implies present with its shape, F32 or F16) as [`Model::load`]
+/// does, without building the model.
 pub fn check_model_file(path: &Path) -> Result<ModelConfig, ModelError> {
     let (bytes, json) = read_with_config(path)?;
     let origin = path.display().to_string();
     let (cfg, st) = checked(&bytes, json.as_ref().map(|(t, p)| (t.as_str(), p.as_str())), &origin)?;
     if let Some((name, view)) =
-        st.iter().find(|(n, v)| !n.ends_with("num_batches_tracked") && v.dtype() != Dtype::F32)
+        st.iter().find(|(n, v)| !n.ends_with("num_batches_tracked") && WeightDtype::of(v.dtype()).is_none())
     {
         return Err(ModelError::Dtype { name: name.to_string(), dtype: format!("{:?}", view.dtype()) });
     }

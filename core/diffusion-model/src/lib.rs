@@ -37,6 +37,6 @@ mod schedule;
 pub use config::{CLOCK_LAG_S, MAX_INPUT_WIDTH, ModelConfig, PAPER_OBS_DIM};
 pub use error::ModelError;
 pub use forward::gelu;
-pub use io::{CONFIG_METADATA_KEY, check_model_file, config_path, read_model_file};
+pub use io::{CONFIG_METADATA_KEY, WeightDtype, check_model_file, config_path, read_model_file};
 pub use model::{BatchNorm, Linear, Model, Normalisation};
 pub use schedule::{Schedule, StepCoefficients};

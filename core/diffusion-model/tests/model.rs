@@ -1,6 +1,6 @@
 use std::collections::BTreeMap;
 use tacdiff_diffusion_model::noise::{fill_standard_normal, noise_rng};
-use tacdiff_diffusion_model::{Model, ModelConfig, ModelError, Schedule, layout};
+use tacdiff_diffusion_model::{Model, ModelConfig, ModelError, Schedule, WeightDtype, layout};
 
 fn tmpdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("tacdiff-dm-{}-{name}", std::process::id()));
@@ -75,6 +75,35 @@ fn save_and_load_round_trip() {
     // Without the JSON beside it the metadata is used.
     std::fs::remove_file(d.join("df1.json")).expect("rm");
     assert_eq!(Model::load(&p).expect("load from metadata"), m);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn an_f16_file_is_half_the_size_and_reads_back_within_its_rounding() {
+    let d = tmpdir("f16");
+    let m = Model::random(&ModelConfig::with_hidden(128), 7).expect("random");
+    let (p32, p16) = (d.join("f32.safetensors"), d.join("f16.safetensors"));
+    m.save(&p32).expect("save f32");
+    m.save_as(&p16, WeightDtype::F16).expect("save f16");
+    let (n32, n16) =
+        (std::fs::metadata(&p32).expect("f32").len(), std::fs::metadata(&p16).expect("f16").len());
+    assert!(n16 * 100 < n32 * 52, "{n16} bytes against {n32}");
+    let back = Model::load(&p16).expect("load f16");
+    assert_eq!(back.config, m.config);
+    assert_ne!(back, m, "f16 rounds the weights");
+    let mut worst = 0.0f32;
+    for ((na, _, a), (nb, _, b)) in m.tensors().into_iter().zip(back.tensors()) {
+        assert_eq!(na, nb);
+        for (x, y) in a.iter().zip(b.iter()) {
+            // Half floats keep 11 significant bits: a relative error of at most 2^-11 (normal
+            // numbers), or an absolute one below 2^-24 for the smallest.
+            worst = worst.max((x - y).abs() / x.abs().max(6.1e-5));
+        }
+    }
+    assert!(worst > 0.0 && worst <= 4.9e-4, "largest relative change {worst}");
+    // Stored again as f32 it is the rounded model exactly.
+    back.save(&p32).expect("save again");
+    assert_eq!(Model::load(&p32).expect("load"), back);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -11,6 +11,10 @@
 //! the same seed and the dataset's policy tree, the replay sends the expert's commanded wrench
 //! again; with `feed_forward` it sends the expert's F_ff under the policy's impedance.
 //!
+//! Past the episode's last frame a call fails the trial, or, with `hold_last: true`, returns the
+//! last action again: contact is chaotic, so a replay lags its recording by a few ticks and may
+//! still be short of the depth when the recording ends at the expert's success.
+//!
 //! The episode (or, with `episode: -1`, every episode, by seed) is read when the policy is
 //! built; no file is read while the trial runs.
 
@@ -50,9 +54,16 @@ const RATE: Param<f64> = Param::scalar(
     "calls per second (the task's policy.rate_hz): a call advances fps / rate_hz frames",
 );
 
+const HOLD_LAST: Param<bool> = Param::flag(
+    "hold_last",
+    false,
+    "after the episode's last frame, keep returning its last action (the expert's final push) \
+     instead of failing the trial",
+);
+
 /// Parameters of the backend.
 pub const PARAMS: &[ParamSpec] =
-    &[DATASET.spec(), EPISODE.spec(), ACTION.spec(), FROM_PRIMITIVE.spec(), RATE.spec()];
+    &[DATASET.spec(), EPISODE.spec(), ACTION.spec(), FROM_PRIMITIVE.spec(), RATE.spec(), HOLD_LAST.spec()];
 
 /// Which column to play.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,6 +122,8 @@ pub struct ReplayPolicy {
     /// The episode selected for the current trial, or why there is none.
     current: Result<Option<u64>, String>,
     calls: u64,
+    /// Past the last frame, the last action again instead of an error.
+    hold_last: bool,
 }
 
 impl ReplayPolicy {
@@ -154,7 +167,7 @@ impl ReplayPolicy {
                 by_seed.insert(seed, read(e.episode_index)?);
             }
         }
-        Ok(Self { by_seed, fixed, step, current: Ok(None), calls: 0 })
+        Ok(Self { by_seed, fixed, step, current: Ok(None), calls: 0, hold_last: p.get(HOLD_LAST) })
     }
 
     fn selected(&self) -> Option<&Track> {
@@ -182,7 +195,12 @@ impl Policy for ReplayPolicy {
             return Err(PluginError::failed(m.clone()));
         }
         let track = self.selected().ok_or_else(|| PluginError::failed("no episode selected"))?;
-        let k = (self.calls as f64 * self.step).round() as usize;
+        let mut k = (self.calls as f64 * self.step).round() as usize;
+        if self.hold_last && k >= track.actions.len() {
+            // The replayed trial lags the recorded one by a few ticks (contact is chaotic) and
+            // may still be short of the depth when the recording ends at the expert's success.
+            k = track.actions.len().saturating_sub(1);
+        }
         let a = track.actions.get(k).copied().ok_or_else(|| {
             PluginError::failed(format!(
                 "episode {} holds {} frames after the hand-over; call {} asked for frame {k}",

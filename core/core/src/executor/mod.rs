@@ -676,9 +676,15 @@ impl Executor {
                 }
                 FeedForward::Policy => {
                     if !ls.filter_engaged {
-                        // Start the filter where the feed-forward is now, so the switch is smooth.
+                        // The hand-over. Start the filter where the feed-forward is now, so the
+                        // switch is smooth, and the policy's clock at zero, so a policy taken on
+                        // again (a retried insertion) starts as its demonstrations do.
                         self.filter.reset(&ls.feed_forward);
                         ls.filter_engaged = true;
+                        ls.virtual_policy.hand_over();
+                        if let Some(rt) = ls.realtime_policy.as_mut() {
+                            rt.hand_over();
+                        }
                     }
                     let input = ls.history.policy_input();
                     let context = policy_context(&ls.poses);

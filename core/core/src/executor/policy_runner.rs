@@ -20,7 +20,7 @@ use crate::observation::PolicyInput;
 use crate::plugin::{PluginError, contain};
 use crate::policy::{Policy, PolicyContext};
 use crate::spatial::Wrench;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -61,7 +61,7 @@ pub struct VirtualPolicy {
     period_s: f64,
     pending: Option<(f64, Wrench)>,
     latest: Wrench,
-    /// Time of the trial's first call [s]: the policy's clock counts from it.
+    /// Time of the first call since the hand-over [s]: the policy's clock counts from it.
     first_call_s: Option<f64>,
     /// Inferences completed.
     pub inferences: u64,
@@ -93,11 +93,19 @@ impl VirtualPolicy {
 
     /// New trial: nothing pending, F_df = 0.
     pub fn reset(&mut self) {
+        self.hand_over();
+        self.inferences = 0;
+        self.policy_ns = 0;
+    }
+
+    /// A primitive takes the policy on again (a retried `policy_insert`): the clock restarts
+    /// and an action still in flight from the last engagement is dropped, so the policy starts
+    /// from the state its demonstrations start from. The first hand-over of a trial changes
+    /// nothing: [`VirtualPolicy::reset`] left the same state.
+    pub fn hand_over(&mut self) {
         self.pending = None;
         self.latest = Wrench::zeros();
         self.first_call_s = None;
-        self.inferences = 0;
-        self.policy_ns = 0;
     }
 
     /// F_df at `now_s`, starting a new inference on `input` (and `context`, whose clock this
@@ -158,6 +166,8 @@ pub struct RealtimePolicy {
     input: Arc<SeqSlot<RT_INPUT_LEN>>,
     output: Arc<SeqSlot<6>>,
     stop: Arc<AtomicBool>,
+    /// Hand-overs so far: the thread restarts the policy's clock when it changes.
+    hand_overs: Arc<AtomicU64>,
     failed: Arc<AtomicBool>,
     error: Arc<Mutex<Option<PluginError>>>,
     handle: Option<JoinHandle<Box<dyn Policy>>>,
@@ -172,15 +182,24 @@ impl RealtimePolicy {
         let input = Arc::new(SeqSlot::<RT_INPUT_LEN>::default());
         let output = Arc::new(SeqSlot::<6>::default());
         let stop = Arc::new(AtomicBool::new(false));
+        let hand_overs = Arc::new(AtomicU64::new(0));
         let failed = Arc::new(AtomicBool::new(false));
         let error = Arc::new(Mutex::new(None));
         let (i, o, s, f, e) = (input.clone(), output.clone(), stop.clone(), failed.clone(), error.clone());
+        let h = hand_overs.clone();
         let handle = std::thread::Builder::new()
             .name("tacdiff-policy".into())
             .spawn(move || {
-                // The policy's clock: wall-clock seconds since the first observation.
+                // The policy's clock: wall-clock seconds since the first observation after
+                // the latest hand-over.
                 let mut first: Option<std::time::Instant> = None;
+                let mut seen_hand_overs = 0;
                 while !s.load(Ordering::Relaxed) {
+                    let n = h.load(Ordering::Acquire);
+                    if n != seen_hand_overs {
+                        seen_hand_overs = n;
+                        first = None;
+                    }
                     let (slot, version) = match i.read() {
                         Some((v, n)) if n > 0 => (v, n),
                         _ => {
@@ -211,7 +230,27 @@ impl RealtimePolicy {
                 policy
             })
             .ok();
-        Self { input, output, stop, failed, error, handle, latest: Wrench::zeros(), version: 0, age_ticks: 0 }
+        Self {
+            input,
+            output,
+            stop,
+            hand_overs,
+            failed,
+            error,
+            handle,
+            latest: Wrench::zeros(),
+            version: 0,
+            age_ticks: 0,
+        }
+    }
+
+    /// A primitive takes the policy on again: the thread restarts the policy's clock at its
+    /// next observation, and F_df is zero until an action arrives. An action already being
+    /// computed from the last engagement may still arrive first (at most one inference old).
+    pub fn hand_over(&mut self) {
+        self.hand_overs.fetch_add(1, Ordering::Release);
+        self.latest = Wrench::zeros();
+        self.age_ticks = 0;
     }
 
     /// Publishes the observation (and the poses of `context`) and returns the latest F_df
@@ -308,16 +347,16 @@ mod tests {
             .collect()
     }
 
-    /// Answers with the context's tick number.
-    struct TickEcho;
+    /// Answers with the context's tick number and the policy's clock [s].
+    struct ContextEcho;
 
-    impl Policy for TickEcho {
+    impl Policy for ContextEcho {
         fn reset(&mut self, _seed: u64) {}
         fn act(&mut self, _input: &PolicyInput) -> Result<[f32; 6], PluginError> {
             Ok([f32::NAN; 6])
         }
         fn act_at(&mut self, _input: &PolicyInput, context: &PolicyContext) -> Result<[f32; 6], PluginError> {
-            Ok([context.tick as f32, 0.0, 0.0, 0.0, 0.0, 0.0])
+            Ok([context.tick as f32, context.clock_s as f32, 0.0, 0.0, 0.0, 0.0])
         }
     }
 
@@ -325,7 +364,7 @@ mod tests {
     fn the_context_numbers_the_control_ticks_from_the_first_policy_tick() {
         // Virtual time, 500 Hz: inferences start at ticks 0, 2, 4 of the policy's clock
         // (control ticks 10, 12, 14), each delivered two ticks later.
-        let mut w = PolicyWorker::start(Box::new(TickEcho)).expect("worker starts");
+        let mut w = PolicyWorker::start(Box::new(ContextEcho)).expect("worker starts");
         let mut r = VirtualPolicy::new(PolicyTiming::RateHz(500.0), 1e-3);
         r.reset();
         let f: Vec<f64> = (10..17)
@@ -336,7 +375,7 @@ mod tests {
             .collect();
         assert_eq!(f, vec![0.0, 0.0, 0.0, 0.0, 2.0, 2.0, 4.0]);
         // Real time: the input slot's version numbers the ticks the loop published.
-        let mut rt = RealtimePolicy::start(Box::new(TickEcho));
+        let mut rt = RealtimePolicy::start(Box::new(ContextEcho));
         let mut last = 0.0;
         for _ in 0..200 {
             last = rt.tick(&[0.0; 36], &PolicyContext::default(), 1_000_000).expect("acts")[0];
@@ -344,6 +383,29 @@ mod tests {
         }
         assert!(rt.stop().is_some());
         assert!((100.0..=199.0).contains(&last), "the last action's tick {last}");
+    }
+
+    #[test]
+    fn a_second_hand_over_restarts_the_clock_and_drops_the_action_in_flight() {
+        // Virtual time, 1 kHz control, 250 Hz policy: an action is due 4 ms after its call.
+        let mut w = PolicyWorker::start(Box::new(ContextEcho)).expect("worker starts");
+        let mut r = VirtualPolicy::new(PolicyTiming::RateHz(250.0), 1e-3);
+        r.reset();
+        let deadline = Duration::from_secs(5);
+        let mut at = |r: &mut VirtualPolicy, ms: u64| {
+            r.tick(&mut w, deadline, ms as f64 * 1e-3, &[0.0; 36], &PolicyContext::default()).expect("acts")
+                [1]
+        };
+        // First engagement from t = 1.000 s: the clock counts from there.
+        let first: Vec<f64> = (1000..1010).map(|ms| at(&mut r, ms)).collect();
+        assert_eq!(first[4], 0.0);
+        assert!((first[8] - 0.004).abs() < 1e-6, "{first:?}");
+        // The call made at 1.008 s is still in flight; the policy is taken on again at 3 s.
+        r.hand_over();
+        let again: Vec<f64> = (3000..3009).map(|ms| at(&mut r, ms)).collect();
+        assert_eq!(&again[..4], &[0.0; 4], "nothing from the last engagement is used");
+        assert_eq!(again[4], 0.0, "the clock starts again at the hand-over");
+        assert!((again[8] - 0.004).abs() < 1e-6, "{again:?}");
     }
 
     #[test]
