@@ -56,6 +56,10 @@ fn parse_budget(s: &str) -> Result<f64, String> {
     parse_range(s, 30.0 * 86_400.0, "the budget in seconds")
 }
 
+fn parse_window(s: &str) -> Result<f64, String> {
+    parse_range(s, 3600.0, "the window in seconds")
+}
+
 /// Force-domain robot skills: behaviour trees, diffusion policies and a 1 kHz impedance executor.
 ///
 /// A task file (YAML) names a robot driver, an object and hole, a behaviour tree, a policy and a
@@ -247,6 +251,14 @@ pub enum Command {
         /// collected task's. Example: --equivalent-for trees/diffusion-insertion.yaml
         #[arg(long, value_name = "TREE")]
         equivalent_for: Option<PathBuf>,
+        /// Let the task's own tree drive (a diffusion task: the learned policy acts) and label
+        /// `action.equivalent` with this expert tree's command instead, ticked beside it on the
+        /// same states and never driving: what the expert would have sent from the states the
+        /// policy reaches (DAgger). Needs --equivalent-for; train with --include-failed, since
+        /// the policy's failures are the states to learn from, and skip the `hold` rows of its
+        /// stops. Example: --labels-from trees/expert-insertion.yaml
+        #[arg(long, value_name = "TREE", requires = "equivalent_for")]
+        labels_from: Option<PathBuf>,
         /// Add a random wrench to the executed command, so the demonstrations show the expert
         /// correcting states it would not reach undisturbed (DART-style data for imitation):
         /// six amplitudes fx,fy,fz [N], tx,ty,tz [Nm] in the TCP frame. Each episode draws a
@@ -396,9 +408,10 @@ pub enum Command {
 /// Options of `tacdiff train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// The LeRobot dataset (from `tacdiff collect`).
-    #[arg(long, value_name = "DIR")]
-    pub data: PathBuf,
+    /// The LeRobot dataset (from `tacdiff collect`); repeat it to train on several at once
+    /// (expert demonstrations and the policy-driven episodes of `collect --labels-from`).
+    #[arg(long, value_name = "DIR", required = true)]
+    pub data: Vec<PathBuf>,
     /// Width N of fc1..fc3: 128, 256, 512, 1024 are DF1..DF4 (any width >= 1 works).
     #[arg(long, default_value_t = 512)]
     pub neurons: usize,
@@ -414,6 +427,12 @@ pub struct TrainArgs {
     /// Initial learning rate (Adam).
     #[arg(long, default_value_t = 1e-3, value_parser = parse_lr)]
     pub lr: f64,
+    /// Start from this model's weights (a model.safetensors with its model.json) instead of a
+    /// fresh initialisation: fine-tuning, e.g. on demonstrations plus `collect --labels-from`
+    /// episodes. Its normalisation statistics are kept; the layout flags (--neurons, --clock,
+    /// --clock-max, --pose, --no-internal-wrench, --normalise, --beta2) must describe it.
+    #[arg(long, value_name = "MODEL")]
+    pub init: Option<PathBuf>,
     /// Seed of the split, initialisation, batches and noise.
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
@@ -435,6 +454,11 @@ pub struct TrainArgs {
     /// Train on failed episodes too (default: successful ones only).
     #[arg(long)]
     pub include_failed: bool,
+    /// Keep only the first SECONDS of each episode's trained ticks (from the hand-over): the
+    /// part an expert's timed program covers. A policy stuck on the lip until the time limit
+    /// (a `collect --labels-from` episode) otherwise adds seconds of the same state and label.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_window)]
+    pub window_s: Option<f64>,
     /// The action column to learn: `feed_forward` (`action`, the expert's F_ff) or
     /// `equivalent` (`action.equivalent`, a_eq; datasets collected with
     /// `collect --equivalent-for`).

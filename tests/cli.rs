@@ -433,6 +433,39 @@ fn train_writes_a_model_that_every_backend_samples_alike() {
     let out = tacdiff(&["train", "--data", &data_s, "--out", &model_s, "--phases", "no-such-phase"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("0 samples"), "{}", text(&out.stderr));
+    // Fine-tuning from the model on the dataset given twice, on the first 0.2 s of each episode.
+    let samples = |m: &Path| -> u64 {
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(m.join("train.json")).expect("train.json")).expect("json");
+        v["samples"].as_u64().expect("samples")
+    };
+    let short = |out_dir: &Path, data: &[&str], extra: &[&str]| {
+        let out_s = out_dir.display().to_string();
+        let mut args = vec!["train", "--epochs", "1", "--batch", "128", "--threads", "1"];
+        for d in data {
+            args.extend(["--data", d]);
+        }
+        args.extend(["--skip-primitives", "approach", "--out", &out_s]);
+        args.extend(extra);
+        tacdiff(&args)
+    };
+    let (once, twice) = (dir.join("once"), dir.join("twice"));
+    let out = short(&once, &[&data_s], &["--neurons", "32", "--window-s", "0.2"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out =
+        short(&twice, &[&data_s, &data_s], &["--neurons", "32", "--window-s", "0.2", "--init", &weights]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (full, windowed) = (samples(&model), samples(&once));
+    assert!(windowed > 0 && windowed <= 3 * 200 && windowed < full, "{windowed} of {full} samples");
+    assert_eq!(samples(&twice), 2 * windowed);
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(twice.join("train.json")).expect("train.json")).expect("json");
+    assert_eq!(v["init"].as_str(), Some(weights.as_str()));
+    assert_eq!(v["data"].as_array().map(Vec::len), Some(2));
+    // A start that the layout flags do not describe is refused.
+    let out = short(&dir.join("wide"), &[&data_s], &["--init", &weights, "--neurons", "64"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("--init"), "{}", text(&out.stderr));
     let png = dir.join("denoise.png");
     let out =
         tacdiff(&["model", "plot-denoise", &weights, "--samples", "3", "-o", &png.display().to_string()]);

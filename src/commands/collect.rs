@@ -14,6 +14,7 @@ pub struct CollectArgs {
     pub set: Vec<String>,
     pub restart: bool,
     pub equivalent_for: Option<PathBuf>,
+    pub labels_from: Option<PathBuf>,
     pub disturbance: Option<tacdiff_core::executor::DisturbanceSpec>,
 }
 
@@ -50,6 +51,19 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
             e.spec.damping.map(|d| (d * 1e6).round() / 1e6)
         );
     }
+    let label_tree = match &args.labels_from {
+        None => None,
+        Some(tree) => Some(
+            tacdiff_recorder::label_tree(tree, &registry, &task.spec.vars)
+                .map_err(|e| anyhow::anyhow!("--labels-from: {e}"))?,
+        ),
+    };
+    if let Some(l) = &label_tree {
+        eprintln!(
+            "the task's tree drives; action.equivalent labels the command of {} ticked beside it",
+            l.path.display()
+        );
+    }
     if let Some(d) = &args.disturbance {
         if let Some(unknown) = d.skip.iter().find(|n| registry.primitive(n).is_none()) {
             return Err(anyhow::anyhow!(
@@ -84,6 +98,7 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
         jobs: args.jobs.max(1),
         equivalent,
         disturbance: args.disturbance,
+        label_tree,
         ..Default::default()
     };
     let bar = ProgressBar::new(args.episodes);

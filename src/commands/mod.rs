@@ -107,6 +107,7 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<ExitCode> {
             seed,
             restart,
             equivalent_for,
+            labels_from,
             disturb,
             disturb_period,
             disturb_skip,
@@ -130,6 +131,7 @@ pub fn dispatch(cmd: Command) -> anyhow::Result<ExitCode> {
                 set,
                 restart,
                 equivalent_for,
+                labels_from,
                 disturbance,
             })
         }

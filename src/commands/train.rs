@@ -18,17 +18,29 @@ use crate::cli::{ActionColumn, TrainArgs};
 /// learns the pairing it will be given.
 const LAG: usize = tacdiff_core::observation::PREVIOUS_OFFSET;
 
-/// Reads the episodes into training samples.
+/// Reads the episodes of every `--data` folder into one set of training samples.
 fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, usize, usize)> {
-    let summary = read_summary(&args.data)?;
+    let mut set = TrainingSet::new(layout);
+    let (mut episodes, mut frames) = (0usize, 0usize);
+    for data in &args.data {
+        let (e, f) = load_one(args, data, &mut set)?;
+        episodes += e;
+        frames += f;
+    }
+    Ok((set, episodes, frames))
+}
+
+/// Adds the episodes of the dataset `data` to `set`; returns the episodes and frames read.
+fn load_one(args: &TrainArgs, data: &Path, set: &mut TrainingSet) -> anyhow::Result<(usize, usize)> {
+    let summary = read_summary(data)?;
     if summary.episodes.is_empty() {
-        return Err(anyhow::anyhow!("{}: the dataset has no episodes", args.data.display()));
+        return Err(anyhow::anyhow!("{}: the dataset has no episodes", data.display()));
     }
     if args.action == ActionColumn::Equivalent && summary.equivalent.is_none() {
         return Err(anyhow::anyhow!(
             "{}: --action equivalent, but the dataset has no `action.equivalent` column (schema version {}); \
              collect it with `tacdiff collect --equivalent-for TREE`",
-            args.data.display(),
+            data.display(),
             summary.schema_version
         ));
     }
@@ -41,7 +53,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, 
     if eps.is_empty() {
         return Err(anyhow::anyhow!(
             "{}: none of its {} episodes succeeded (--include-failed trains on them anyway)",
-            args.data.display(),
+            data.display(),
             summary.episodes.len()
         ));
     }
@@ -49,7 +61,7 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, 
     if args.clock && summary.fps != 1000 {
         return Err(anyhow::anyhow!(
             "{}: --clock needs a 1 kHz dataset (the previous observation is 6 ms back), this one has {} fps",
-            args.data.display(),
+            data.display(),
             summary.fps
         ));
     }
@@ -57,14 +69,13 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, 
         return Err(anyhow::anyhow!(
             "{}: --pose needs the dataset's `observation.pose` column (schema version 3), this one is version {}; \
              collect it again with this tacdiff",
-            args.data.display(),
+            data.display(),
             summary.schema_version
         ));
     }
-    let mut set = TrainingSet::new(layout);
     let mut frames = 0usize;
     for e in &eps {
-        let f = read_episode(&args.data, *e)?;
+        let f = read_episode(data, *e)?;
         frames += f.state.len();
         let keep: Vec<bool> = f
             .primitive
@@ -75,6 +86,11 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, 
                     && (args.phases.is_empty() || args.phases.iter().any(|s| s == ph))
             })
             .collect();
+        let mut keep = keep;
+        if let (Some(w), Some(first)) = (args.window_s, keep.iter().position(|k| *k)) {
+            let last = first + (w * summary.fps as f64).round() as usize;
+            keep.iter_mut().skip(last).for_each(|k| *k = false);
+        }
         let actions = match args.action {
             ActionColumn::FeedForward => &f.action,
             ActionColumn::Equivalent => &f.equivalent,
@@ -82,19 +98,19 @@ fn load(args: &TrainArgs, layout: &ModelConfig) -> anyhow::Result<(TrainingSet, 
         if actions.len() != f.state.len() {
             return Err(anyhow::anyhow!(
                 "{}: episode {e}: {} `{}` rows for {} frames",
-                args.data.display(),
+                data.display(),
                 actions.len(),
                 action_column_name(args.action),
                 f.state.len()
             ));
         }
         set.push_episode(&f.state, &f.pose, actions, &keep, LAG, summary.fps as f64)
-            .map_err(|m| anyhow::anyhow!("{}: episode {e}: {m}", args.data.display()))?;
+            .map_err(|m| anyhow::anyhow!("{}: episode {e}: {m}", data.display()))?;
         bar.inc(1);
         bar.set_message(format!("{} samples", set.len()));
     }
     bar.finish_and_clear();
-    Ok((set, eps.len(), frames))
+    Ok((eps.len(), frames))
 }
 
 /// The dataset column of an action choice.
@@ -132,6 +148,36 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             args.neurons
         )
     })?;
+    let init = match &args.init {
+        None => None,
+        Some(path) => {
+            let m = tacdiff_diffusion_model::Model::load(path)
+                .map_err(|e| anyhow::anyhow!("--init {}: {e}", path.display()))?;
+            if m.config != model {
+                return Err(anyhow::anyhow!(
+                    "--init {}: its model.json describes another model than the flags do (width {}, clock {}, \
+                     clock_max_s {:?}, pose {}, internal_wrench {}, normalise {}, beta2 {}; the flags: width {}, \
+                     clock {}, clock_max_s {:?}, pose {}, internal_wrench {}, normalise {}, beta2 {})",
+                    path.display(),
+                    m.config.hidden,
+                    m.config.clock,
+                    m.config.clock_max_s,
+                    m.config.pose,
+                    m.config.internal_wrench,
+                    m.config.normalise,
+                    m.config.beta2,
+                    model.hidden,
+                    model.clock,
+                    model.clock_max_s,
+                    model.pose,
+                    model.internal_wrench,
+                    model.normalise,
+                    model.beta2
+                ));
+            }
+            Some(m)
+        }
+    };
     let cfg = TrainConfig {
         model,
         epochs: args.epochs,
@@ -140,6 +186,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         budget_s: args.budget,
         threads: args.threads,
+        init,
         ..TrainConfig::default()
     };
     super::outputs::check_dir(&args.out, "--out")?;
@@ -221,12 +268,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let command: Vec<String> = std::env::args().skip(1).collect();
     let summary = serde_json::json!({
         "command": format!("tacdiff {}", command.join(" ")),
-        "data": args.data.display().to_string(), "episodes": episodes, "frames": frames,
-        "skip_primitives": args.skip_primitives, "phases": args.phases,
+        "data": if args.data.len() == 1 { serde_json::json!(args.data[0].display().to_string()) } else { serde_json::json!(args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>()) }, "episodes": episodes, "frames": frames,
+        "skip_primitives": args.skip_primitives, "phases": args.phases, "window_s": args.window_s,
         "samples": all, "samples_used": set.len(), "train_samples": outcome.split.0, "val_samples": outcome.split.1,
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
-        "batch": args.batch, "lr": args.lr, "seed": args.seed, "budget_s": args.budget,
+        "batch": args.batch, "lr": args.lr, "init": args.init.as_ref().map(|p| p.display().to_string()), "seed": args.seed, "budget_s": args.budget,
         "normalise": args.normalise, "clock": args.clock, "clock_max_s": args.clock_max, "pose": args.pose, "internal_wrench": !args.no_internal_wrench, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
         "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
         "wall_s": t0.elapsed().as_secs_f64(),

@@ -24,7 +24,8 @@ use tacdiff_core::runner::{TrialError, TrialJob, TrialSink, run_trials};
 use tacdiff_core::script::{ScriptEngine, ScriptLimits, Signals};
 use tacdiff_core::spatial::Pose;
 use tacdiff_core::task::LoadedTask;
-use tacdiff_core::tree::load::{NodeKind, load_tree};
+use tacdiff_core::tree::TreeRuntime;
+use tacdiff_core::tree::load::{NodeKind, TreeDef, load_tree};
 
 /// The policy primitive the `action.equivalent` column is recorded against (`collect
 /// --equivalent-for TREE`): each worker builds its own instance from `primitive` and `params`.
@@ -100,8 +101,47 @@ pub fn equivalent_reference(
         params: serde_json::from_str(&params.to_json()).unwrap_or(serde_json::Value::Null),
         stiffness: std::array::from_fn(|i| cmd.stiffness[(i, i)]),
         damping: std::array::from_fn(|i| cmd.damping[(i, i)]),
+        labels_from: None,
     };
     Ok(EquivalentReference { spec, primitive: EQUIVALENT_PRIMITIVE.to_string(), params })
+}
+
+/// The expert tree that labels trials the task's own tree drives (`collect --labels-from
+/// TREE`, DAgger): each worker builds its own instance of `def`.
+#[derive(Clone, Debug)]
+pub struct LabelTreeSpec {
+    /// The tree file, as given.
+    pub path: PathBuf,
+    /// Its definition (subtrees inlined, parameters checked).
+    pub def: TreeDef,
+}
+
+/// Reads the label tree `tree` (with the task's `vars`) and refuses one that runs the policy:
+/// its command must be the expert's own, feed-forward included.
+pub fn label_tree(
+    tree: &Path,
+    registry: &Registry,
+    vars: &std::collections::BTreeMap<String, f64>,
+) -> std::result::Result<LabelTreeSpec, String> {
+    let engine = ScriptEngine::new(std::sync::Arc::new(Signals::default()), ScriptLimits::default());
+    let def = load_tree(tree, registry, &ExprContext { engine: &engine, vars: Some(vars) })
+        .map_err(|d| d.to_string())?;
+    if let Some(p) = def.nodes.iter().find_map(|n| match &n.kind {
+        NodeKind::Action { primitive, .. }
+            if registry.primitive(primitive).is_some_and(|f| f.runs_policy()) =>
+        {
+            Some(primitive.clone())
+        }
+        _ => None,
+    }) {
+        return Err(format!(
+            "{}: its action `{p}` runs the policy; a label tree must be an expert's, whose primitives \
+             command their own feed-forward",
+            tree.display()
+        ));
+    }
+    TreeRuntime::build(def.clone(), registry, &engine).map_err(|d| d.to_string())?;
+    Ok(LabelTreeSpec { path: tree.to_path_buf(), def })
 }
 
 /// How to collect.
@@ -119,6 +159,9 @@ pub struct CollectOptions {
     pub equivalent: Option<EquivalentReference>,
     /// Add this random wrench to the executed command (the labels stay undisturbed).
     pub disturbance: Option<DisturbanceSpec>,
+    /// Label the equivalent action with this tree's command, not the executed one (needs
+    /// `equivalent`).
+    pub label_tree: Option<LabelTreeSpec>,
 }
 
 impl Default for CollectOptions {
@@ -130,6 +173,7 @@ impl Default for CollectOptions {
             data_file_size_mb: DATA_FILE_SIZE_MB,
             equivalent: None,
             disturbance: None,
+            label_tree: None,
         }
     }
 }
@@ -228,6 +272,7 @@ struct CollectSink<'a> {
     stop: &'a AtomicBool,
     equivalent: Option<&'a EquivalentReference>,
     disturbance: Option<&'a DisturbanceSpec>,
+    label_tree: Option<&'a LabelTreeSpec>,
 }
 
 impl TrialSink for CollectSink<'_> {
@@ -243,6 +288,12 @@ impl TrialSink for CollectSink<'_> {
             .create(&eq.params)
             .map_err(|e| PluginError::with_context(format!("equivalent reference: {}", eq.primitive), e))?;
         exec.set_equivalent_reference(reference);
+        if let Some(l) = self.label_tree {
+            let engine = ScriptEngine::new(exec.signals().clone(), ScriptLimits::default());
+            let tree = TreeRuntime::build(l.def.clone(), registry, &engine)
+                .map_err(|d| PluginError::failed(format!("label tree {}: {d}", l.path.display())))?;
+            exec.set_label_tree(tree);
+        }
         Ok(())
     }
 
@@ -285,7 +336,19 @@ where
 {
     let started = Instant::now();
     let mut identity = identity_for(task, options.task_label.as_deref());
-    identity.equivalent = options.equivalent.as_ref().map(|e| e.spec.clone());
+    if options.label_tree.is_some() && options.equivalent.is_none() {
+        return Err(RecorderError::Task {
+            path: task.path.clone(),
+            message: "a label tree labels the `action.equivalent` column: it needs an equivalent reference \
+                      (--equivalent-for)"
+                .into(),
+        });
+    }
+    identity.equivalent = options.equivalent.as_ref().map(|e| {
+        let mut spec = e.spec.clone();
+        spec.labels_from = options.label_tree.as_ref().map(|l| l.path.display().to_string());
+        spec
+    });
     identity.disturbance = options.disturbance.clone();
     let meta = DatasetMeta { identity, data_file_size_mb: options.data_file_size_mb };
     let mut writer = LeRobotWriter::open(out_dir, meta)?;
@@ -311,6 +374,7 @@ where
         stop: &stop,
         equivalent: options.equivalent.as_ref(),
         disturbance: options.disturbance.as_ref(),
+        label_tree: options.label_tree.as_ref(),
     };
     std::thread::scope(|s| {
         if first < target {

@@ -21,8 +21,8 @@ mod stats;
 mod writer;
 
 pub use collect::{
-    CollectOptions, CollectSummary, EQUIVALENT_PRIMITIVE, EquivalentReference, Progress, collect,
-    equivalent_reference, identity_for,
+    CollectOptions, CollectSummary, EQUIVALENT_PRIMITIVE, EquivalentReference, LabelTreeSpec, Progress,
+    collect, equivalent_reference, identity_for, label_tree,
 };
 pub use error::{RecorderError, Result};
 pub use phase::{Phase, phases};

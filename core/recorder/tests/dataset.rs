@@ -434,3 +434,114 @@ fn a_dataset_without_a_schema_version_reads_as_version_1_and_a_newer_one_is_refu
     let err = read_summary(&dir).unwrap_err().to_string();
     assert!(err.contains("not a positive integer"), "{err}");
 }
+
+/// The point-mass task driven by `tree` (relative to the task file), labelled by the hand-tuned
+/// expert tree when `labels`: every tick's (primitive, a_eq).
+fn labelled_run(tree: &str, seed: u64, labels: bool) -> Vec<(String, [f64; 6])> {
+    let path = repo_root().join("trees/tasks/point-mass-expert.yaml");
+    // A hole narrower than the peg's play keeps the insertion primitive running to the limit.
+    let set = [
+        tacdiff_core::task::Override { key: "tree".into(), value: tree.into() },
+        tacdiff_core::task::Override { key: "driver.params.hole_width_m".into(), value: "0.0005".into() },
+    ];
+    let task = load_task(&path, &set, &mut registry()).unwrap();
+    let reference = tacdiff_recorder::equivalent_reference(
+        &repo_root().join("trees/expert-policy-insertion.yaml"),
+        &registry(),
+        &task.spec.vars,
+    )
+    .unwrap();
+    let mut exec = task.build_executor(&registry(), true).unwrap();
+    exec.set_equivalent_reference(
+        registry().primitive("policy_insert").unwrap().create(&reference.params).unwrap(),
+    );
+    if labels {
+        let spec = tacdiff_recorder::label_tree(
+            &repo_root().join("trees/expert-insertion.yaml"),
+            &registry(),
+            &task.spec.vars,
+        )
+        .unwrap();
+        let engine = tacdiff_core::script::ScriptEngine::new(exec.signals().clone(), Default::default());
+        exec.set_label_tree(tacdiff_core::tree::TreeRuntime::build(spec.def, &registry(), &engine).unwrap());
+    }
+    exec.run_trial(seed).unwrap();
+    let t = exec.trace();
+    t.rows.iter().map(|r| (t.label(r).to_string(), r.equivalent_action.unwrap())).collect()
+}
+
+#[test]
+fn a_label_tree_labels_the_states_another_tree_drives_to() {
+    // Labelled by the tree that drives, the column is the plain one, value for value.
+    let task = task();
+    let reference = tacdiff_recorder::equivalent_reference(
+        &repo_root().join("trees/expert-policy-insertion.yaml"),
+        &registry(),
+        &task.spec.vars,
+    )
+    .unwrap();
+    let label = tacdiff_recorder::label_tree(
+        &repo_root().join("trees/expert-insertion.yaml"),
+        &registry(),
+        &task.spec.vars,
+    )
+    .unwrap();
+    let (plain, labelled) = (scratch("labels-plain"), scratch("labels-self"));
+    let options = CollectOptions { equivalent: Some(reference.clone()), ..opts(2, 1) };
+    collect(&task, registry, &plain, &options, &mut quiet).unwrap();
+    let options = CollectOptions { label_tree: Some(label), ..options };
+    collect(&task, registry, &labelled, &options, &mut quiet).unwrap();
+    for e in 0..2 {
+        let (a, b) = (read_episode(&plain, e).unwrap(), read_episode(&labelled, e).unwrap());
+        assert_eq!(a.equivalent, b.equivalent, "episode {e}");
+        assert_eq!(a.state, b.state, "episode {e}");
+    }
+    let s = read_summary(&labelled).unwrap();
+    assert!(s.equivalent.unwrap().labels_from.unwrap().ends_with("expert-insertion.yaml"));
+    assert!(read_summary(&plain).unwrap().equivalent.unwrap().labels_from.is_none());
+
+    // Driven by the optimised expert and labelled by the hand-tuned one: the same through the
+    // shared approach and contact, the label tree's own command once the insertions part.
+    let seed = task.spec.seed;
+    let (driven, labelled) = (
+        labelled_run("../expert-insertion-tuned.yaml", seed, false),
+        labelled_run("../expert-insertion-tuned.yaml", seed, true),
+    );
+    assert_eq!(driven.len(), labelled.len());
+    let (mut shared, mut insert, mut differ) = (0, 0, 0);
+    for ((p, a), (_, b)) in driven.iter().zip(&labelled) {
+        if p == "approach" || p == "contact" {
+            assert_eq!(a, b, "{p}");
+            shared += 1;
+        } else if p == "corner_insert" {
+            insert += 1;
+            differ += usize::from(a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-6));
+        }
+    }
+    let labels: std::collections::BTreeSet<&str> = driven.iter().map(|(p, _)| p.as_str()).collect();
+    assert!(shared > 100 && insert > 100, "{shared} shared, {insert} insertion ticks: {labels:?}");
+    assert!(differ > insert / 2, "the labels differ from the driven command on {differ} of {insert} ticks");
+
+    // A tree that asks for the policy cannot label.
+    let err = tacdiff_recorder::label_tree(
+        &repo_root().join("trees/diffusion-insertion.yaml"),
+        &registry(),
+        &task.spec.vars,
+    )
+    .unwrap_err();
+    assert!(err.contains("runs the policy"), "{err}");
+    // Nor can a label tree stand without the column it labels.
+    let options = CollectOptions {
+        label_tree: Some(
+            tacdiff_recorder::label_tree(
+                &repo_root().join("trees/expert-insertion.yaml"),
+                &registry(),
+                &task.spec.vars,
+            )
+            .unwrap(),
+        ),
+        ..opts(1, 1)
+    };
+    let err = collect(&task, registry, &scratch("labels-alone"), &options, &mut quiet).unwrap_err();
+    assert!(err.to_string().contains("--equivalent-for"), "{err}");
+}

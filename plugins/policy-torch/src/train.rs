@@ -142,6 +142,10 @@ pub struct TrainConfig {
     pub threads: usize,
     /// At most this many validation samples are scored (the rest of the split is unused).
     pub max_val_samples: usize,
+    /// Start from these weights instead of a fresh initialisation (fine-tuning on more data,
+    /// such as DAgger's). Its config must be `model`; its normalisation statistics are kept, so
+    /// that the network keeps seeing its inputs and actions on the scale it learnt them.
+    pub init: Option<Model>,
 }
 
 impl Default for TrainConfig {
@@ -157,6 +161,7 @@ impl Default for TrainConfig {
             budget_s: None,
             threads: 0,
             max_val_samples: 65_536,
+            init: None,
         }
     }
 }
@@ -238,6 +243,19 @@ pub fn train(
     if !(0.0..1.0).contains(&cfg.val_fraction) {
         return Err(TorchError::Option(format!("validation fraction {} (0 <= f < 1)", cfg.val_fraction)));
     }
+    if let Some(m) = &cfg.init
+        && m.config != *c
+    {
+        return Err(TorchError::Option(format!(
+            "the initial model is a {} -> {} model of width {} ({}), the training asks for width {} ({})",
+            m.config.input_width(),
+            m.config.action_dim,
+            m.config.hidden,
+            m.config.inputs_in_words(),
+            c.hidden,
+            c.inputs_in_words()
+        )));
+    }
     let n = data.len();
     if data.inputs.len() != data.width() * n {
         return Err(TorchError::Input("training set: inputs and actions disagree in length".into()));
@@ -274,8 +292,12 @@ pub fn train(
             let v = |t: &Tensor| Vec::<f32>::try_from(t).map_err(crate::torch);
             Ok((v(&m)?, v(&s)?))
         };
-        let (om, os) = stats(&x_tr)?;
-        let (am, as_) = stats(&y_tr)?;
+        let ((om, os), (am, as_)) = match cfg.init.as_ref().and_then(|m| m.norm.as_ref()) {
+            Some(n) => {
+                ((n.obs_mean.clone(), n.obs_std.clone()), (n.action_mean.clone(), n.action_std.clone()))
+            }
+            None => (stats(&x_tr)?, stats(&y_tr)?),
+        };
         let (omt, ost) = (Tensor::from_slice(&om), Tensor::from_slice(&os));
         let (amt, ast) = (Tensor::from_slice(&am), Tensor::from_slice(&as_));
         x_tr = (&x_tr - &omt) / &ost;
@@ -295,6 +317,9 @@ pub fn train(
 
     let vs = VarStore::new(Device::Cpu);
     let net = TorchNet::new(&vs.root(), c);
+    if let Some(m) = &cfg.init {
+        crate::convert::load_into(&vs, m)?;
+    }
     let mut opt = nn::Adam::default().build(&vs, cfg.lr).map_err(crate::torch)?;
     let validate = |net: &TorchNet| -> Result<Option<f64>, TorchError> {
         if n_val_used == 0 {

@@ -250,3 +250,37 @@ fn a_pose_set_without_the_internal_wrench_places_the_pose_and_needs_it() {
     let e = TrainingSet::new(&layout).push_episode(&states, &[], &actions, &[true; 10], 6, 1000.0);
     assert!(e.expect_err("no poses").to_string().contains("pose"));
 }
+
+#[test]
+fn training_from_a_model_starts_where_it_ended_and_keeps_its_statistics() {
+    let data = synthetic_set(2000, 6);
+    let mut model = ModelConfig::with_hidden(128);
+    model.normalise = true;
+    let cfg =
+        TrainConfig { model, epochs: 6, batch: 200, val_every: 1, threads: 1, ..TrainConfig::default() };
+    let first = train(&cfg, &data, |_| {}, |_| {}).expect("training");
+    let first_loss = first.history.last().and_then(|r| r.val_loss).expect("validated");
+    // Other data, other statistics: the fine-tuned model keeps those of its start.
+    let shifted = {
+        let mut d = synthetic_set(2000, 7);
+        d.actions.iter_mut().for_each(|a| *a += 1.0);
+        d
+    };
+    let again = TrainConfig { init: Some(first.model.clone()), epochs: 1, lr: 1e-4, ..cfg.clone() };
+    let tuned = train(&again, &shifted, |_| {}, |_| {}).expect("fine-tuning");
+    assert_eq!(tuned.model.norm, first.model.norm);
+    // One epoch at a small rate from the trained weights is far better than one from scratch.
+    let fresh =
+        train(&TrainConfig { epochs: 1, lr: 1e-4, ..cfg.clone() }, &data, |_| {}, |_| {}).expect("fresh");
+    let (tuned_loss, fresh_loss) =
+        (tuned.history[0].val_loss.expect("validated"), fresh.history[0].val_loss.expect("validated"));
+    assert!(
+        tuned_loss < 0.7 * fresh_loss,
+        "from the model {tuned_loss}, fresh {fresh_loss} (first run {first_loss})"
+    );
+    // A start of another width is refused.
+    let wide =
+        TrainConfig { model: ModelConfig { normalise: true, ..ModelConfig::with_hidden(256) }, ..again };
+    let e = train(&wide, &data, |_| {}, |_| {}).expect_err("another width");
+    assert!(e.to_string().contains("width 128"), "{e}");
+}

@@ -26,6 +26,8 @@ pub enum Component {
     SuccessPredicate,
     /// The reference primitive that gives the equivalent action.
     EquivalentReference,
+    /// The tree that labels a trial another tree drives ([`super::Executor::set_label_tree`]).
+    LabelTree,
 }
 
 impl fmt::Display for Component {
@@ -39,6 +41,7 @@ impl fmt::Display for Component {
             Component::Driver => "driver",
             Component::SuccessPredicate => "success predicate",
             Component::EquivalentReference => "equivalent reference",
+            Component::LabelTree => "label tree",
         })
     }
 }

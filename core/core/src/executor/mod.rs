@@ -14,6 +14,7 @@
 mod component_error;
 mod disturbance;
 mod end;
+mod label_tree;
 mod policy_runner;
 mod policy_worker;
 mod slot;
@@ -46,6 +47,7 @@ use crate::success::{SuccessSpec, depth, goal_error};
 use crate::timing::TickTimer;
 use crate::tree::TreeRuntime;
 use disturbance::Disturbance;
+use label_tree::{LabelTree, LawSetting};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -126,6 +128,7 @@ pub struct Executor {
     /// Leaf and phase changes of the last trial, for logs after it.
     transitions: Transitions,
     equivalent: Option<Equivalent>,
+    label_tree: Option<LabelTree>,
     disturbance: Option<Disturbance>,
     /// The policy runs in real time only ([`Policy::needs_real_time`]); read before the policy
     /// moves onto its thread.
@@ -292,6 +295,7 @@ impl Executor {
             trace,
             transitions: Transitions::with_capacity(MAX_TRANSITIONS),
             equivalent: None,
+            label_tree: None,
             disturbance: None,
             policy_needs_real_time,
             stop_request: None,
@@ -325,6 +329,23 @@ impl Executor {
             command: Command::hold(Pose::identity()),
             started: false,
         });
+    }
+
+    /// Records the equivalent action against the reference ([`Executor::set_equivalent_reference`])
+    /// from `tree`'s command instead of the executed one: the task's own tree drives (a learned
+    /// policy's, say) and `tree` (the expert's) is ticked beside it, from the trial's start, on
+    /// the same states, never driving. a_eq = R_tcp^T (F_label - F_ref), F_label the wrench the
+    /// control law makes of `tree`'s command, feed-forward included: what the expert would have
+    /// sent from the states the policy reaches (DAgger's labels). `tree` must not ask for the
+    /// policy (the trial ends with an error if it does); a tick it writes no command keeps the
+    /// last. Without a reference it does nothing.
+    pub fn set_label_tree(&mut self, tree: TreeRuntime) {
+        self.label_tree = Some(LabelTree::new(tree));
+    }
+
+    /// The signals the task's scripts read (a label tree's conditions are compiled against them).
+    pub fn signals(&self) -> &Arc<Signals> {
+        &self.signals
     }
 
     /// Adds a random wrench to the executed command in every later trial, while the primitives
@@ -372,6 +393,9 @@ impl Executor {
         self.transitions.clear();
         if let Some(eq) = self.equivalent.as_mut() {
             eq.started = false;
+        }
+        if let Some(l) = self.label_tree.as_mut() {
+            l.reset();
         }
         if let Some(d) = self.disturbance.as_mut() {
             d.reset(seed);
@@ -448,6 +472,9 @@ impl Executor {
             if first {
                 start_pose = ls.state.pose;
                 ls.command = Command::hold(ls.state.pose);
+                if let Some(l) = self.label_tree.as_mut() {
+                    l.start_at(ls.state.pose);
+                }
                 ls.tau_prev = self.driver.applied_torque().unwrap_or_else(|| {
                     ls.state.tau_measured
                         - if ls.add_gravity { JointVector::zeros() } else { ls.model.gravity }
@@ -797,12 +824,36 @@ impl Executor {
                     hole: &self.config.hole,
                     depth_m,
                 };
+                let f_labelled = match self.label_tree.as_mut() {
+                    None => Ok(f_intended),
+                    Some(l) => {
+                        let law = LawSetting {
+                            model: &ls.model,
+                            period_s: ls.period_s,
+                            delay_ticks: ls.delay_ticks,
+                            add_gravity: ls.add_gravity,
+                        };
+                        l.wrench(&ctx, &law).map(|mut f| {
+                            // Saturated as the executed wrench is: the expert's command as sent.
+                            let mut w = rotate6(&r_tcp.matrix().transpose(), &f);
+                            if ls.monitor.saturate(&mut w) {
+                                f = rotate6(r_tcp.matrix(), &w);
+                            }
+                            f
+                        })
+                    }
+                };
+                // A label tree that cannot say its command ends the trial (below), its rows NaN.
+                let (f_labelled, label_error) = match f_labelled {
+                    Ok(f) => (f, None),
+                    Err(e) => (Wrench::from_element(f64::NAN), Some(e)),
+                };
                 let mut ticked = if eq.started { Ok(()) } else { eq.primitive.start(&ctx) };
                 eq.started = true;
                 if ticked.is_ok() {
                     ticked = eq.primitive.tick(&ctx, &mut eq.command).map(|_| ());
                 }
-                match ticked {
+                let row = match ticked {
                     Ok(()) => {
                         let mut command = eq.command;
                         cap_damping(
@@ -819,7 +870,7 @@ impl Executor {
                             feed_forward: &Wrench::zeros(),
                             add_gravity: ls.add_gravity,
                         });
-                        Some(rotate6(&r_tcp.matrix().transpose(), &(f_intended - f_ref)).into())
+                        Some(rotate6(&r_tcp.matrix().transpose(), &(f_labelled - f_ref)).into())
                     }
                     Err(e) => {
                         // A reference that cannot say its command ends the trial; its row holds
@@ -834,7 +885,11 @@ impl Executor {
                         );
                         Some([f64::NAN; 6])
                     }
+                };
+                if let Some(e) = label_error {
+                    Self::begin_stop(ls, EndReason::Error(e));
                 }
+                row
             }
         };
         let mut tau = torques_from_wrench(&ls.model, &f_base, ls.add_gravity);

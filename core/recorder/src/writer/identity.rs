@@ -17,6 +17,11 @@ pub struct EquivalentSpec {
     pub stiffness: [f64; 6],
     /// Diagonal of the damping its command sets [N s/m, Nm s/rad].
     pub damping: [f64; 6],
+    /// The tree whose command the column expresses when it is not the executed one (`collect
+    /// --labels-from`: the task's tree drove, this one was ticked beside it on the same
+    /// states); `None`: the executed command. Absent in datasets written before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels_from: Option<String>,
 }
 
 /// What a dataset is: reopening a folder with another identity is refused.
