@@ -496,6 +496,11 @@ fn a_label_tree_labels_the_states_another_tree_drives_to() {
         assert_eq!(a.equivalent, b.equivalent, "episode {e}");
         assert_eq!(a.state, b.state, "episode {e}");
     }
+    // The plain dataset is not continued with labels, and the message says what differs.
+    let err =
+        collect(&task, registry, &plain, &CollectOptions { episodes: 3, ..options.clone() }, &mut quiet)
+            .unwrap_err();
+    assert!(err.to_string().contains("labelled by"), "{err}");
     let s = read_summary(&labelled).unwrap();
     assert!(s.equivalent.unwrap().labels_from.unwrap().ends_with("expert-insertion.yaml"));
     assert!(read_summary(&plain).unwrap().equivalent.unwrap().labels_from.is_none());

@@ -83,7 +83,8 @@ impl DatasetIdentity {
         if self.equivalent != now.equivalent {
             let words = |e: &Option<EquivalentSpec>| {
                 e.as_ref().map_or("no equivalent action".to_string(), |e| {
-                    format!("equivalent action for {} (K {:?})", e.policy_tree, e.stiffness)
+                    let by = e.labels_from.as_ref().map_or(String::new(), |t| format!(", labelled by {t}"));
+                    format!("equivalent action for {} (K {:?}{by})", e.policy_tree, e.stiffness)
                 })
             };
             d.push(format!("{}, now {}", words(&self.equivalent), words(&now.equivalent)));
