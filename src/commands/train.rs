@@ -77,7 +77,7 @@ fn load_one(args: &TrainArgs, data: &Path, set: &mut TrainingSet) -> anyhow::Res
     for e in &eps {
         let f = read_episode(data, *e)?;
         frames += f.state.len();
-        let keep: Vec<bool> = f
+        let mut keep: Vec<bool> = f
             .primitive
             .iter()
             .zip(&f.phase)
@@ -86,7 +86,6 @@ fn load_one(args: &TrainArgs, data: &Path, set: &mut TrainingSet) -> anyhow::Res
                     && (args.phases.is_empty() || args.phases.iter().any(|s| s == ph))
             })
             .collect();
-        let mut keep = keep;
         if let (Some(w), Some(first)) = (args.window_s, keep.iter().position(|k| *k)) {
             let last = first + (w * summary.fps as f64).round() as usize;
             keep.iter_mut().skip(last).for_each(|k| *k = false);

@@ -42,6 +42,19 @@ pub struct EquivalentReference {
 /// The primitive of a policy tree whose command the equivalent action is expressed against.
 pub const EQUIVALENT_PRIMITIVE: &str = "policy_insert";
 
+/// Reads `tree` with the task's `vars` (subtrees inlined, parameters checked), with the script
+/// engine it was read with.
+fn load_checked(
+    tree: &Path,
+    registry: &Registry,
+    vars: &std::collections::BTreeMap<String, f64>,
+) -> std::result::Result<(ScriptEngine, TreeDef), String> {
+    let engine = ScriptEngine::new(std::sync::Arc::new(Signals::default()), ScriptLimits::default());
+    let def = load_tree(tree, registry, &ExprContext { engine: &engine, vars: Some(vars) })
+        .map_err(|d| d.to_string())?;
+    Ok((engine, def))
+}
+
 /// Reads the policy tree `tree` (subtrees inlined, parameters checked, `vars` the task's
 /// variables) and returns its one `policy_insert` leaf as the reference of the equivalent
 /// action, with the stiffness and damping its command sets. A tree with none, or with more
@@ -51,9 +64,7 @@ pub fn equivalent_reference(
     registry: &Registry,
     vars: &std::collections::BTreeMap<String, f64>,
 ) -> std::result::Result<EquivalentReference, String> {
-    let engine = ScriptEngine::new(std::sync::Arc::new(Signals::default()), ScriptLimits::default());
-    let def = load_tree(tree, registry, &ExprContext { engine: &engine, vars: Some(vars) })
-        .map_err(|d| d.to_string())?;
+    let (_, def) = load_checked(tree, registry, vars)?;
     let leaves: Vec<&Params> = def
         .nodes
         .iter()
@@ -123,9 +134,7 @@ pub fn label_tree(
     registry: &Registry,
     vars: &std::collections::BTreeMap<String, f64>,
 ) -> std::result::Result<LabelTreeSpec, String> {
-    let engine = ScriptEngine::new(std::sync::Arc::new(Signals::default()), ScriptLimits::default());
-    let def = load_tree(tree, registry, &ExprContext { engine: &engine, vars: Some(vars) })
-        .map_err(|d| d.to_string())?;
+    let (engine, def) = load_checked(tree, registry, vars)?;
     if let Some(p) = def.nodes.iter().find_map(|n| match &n.kind {
         NodeKind::Action { primitive, .. }
             if registry.primitive(primitive).is_some_and(|f| f.runs_policy()) =>
