@@ -430,7 +430,7 @@ pub struct TrainArgs {
     /// Start from this model's weights (a model.safetensors with its model.json) instead of a
     /// fresh initialisation: fine-tuning, e.g. on demonstrations plus `collect --labels-from`
     /// episodes. Its normalisation statistics are kept; the layout flags (--neurons, --clock,
-    /// --clock-max, --pose, --no-internal-wrench, --normalise, --beta2) must describe it.
+    /// --clock-max, --clock-knots, --pose, --no-internal-wrench, --normalise, --beta2) must describe it.
     #[arg(long, value_name = "MODEL")]
     pub init: Option<PathBuf>,
     /// Seed of the split, initialisation, batches and noise.
@@ -478,6 +478,13 @@ pub struct TrainArgs {
     /// after 3.9 s).
     #[arg(long, value_name = "SECONDS", requires = "clock")]
     pub clock_max: Option<f64>,
+    /// With --clock-max: K hat features of the clock besides its value (K more values per
+    /// observation): the weights with which the clock interpolates between K knots spread
+    /// evenly over [0, clock-max] s (41 over 4 s: one every 0.1 s). Fed the clock as one value
+    /// the network blurs the expert's sharp timed steps by about 0.25 s; over the knots its
+    /// first layer can break anywhere on that grid.
+    #[arg(long, value_name = "K", requires = "clock_max")]
+    pub clock_knots: Option<usize>,
     /// Give the model the TCP pose in the nominal hole frame (not in the paper): 6 more values
     /// per observation, position [m] and rotation vector [rad], from the dataset's
     /// `observation.pose` (schema version 3). The spring of the policy's impedance depends on

@@ -466,6 +466,32 @@ fn train_writes_a_model_that_every_backend_samples_alike() {
     let out = short(&dir.join("wide"), &[&data_s], &["--init", &weights, "--neurons", "64"]);
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("--init"), "{}", text(&out.stderr));
+    // The clock's knots: 6 more values per observation, in model.json and train.json; the
+    // trained model samples from an input of that width.
+    let knots = dir.join("knots");
+    let out = short(
+        &knots,
+        &[&data_s],
+        &["--neurons", "32", "--clock", "--clock-max", "0.5", "--clock-knots", "6"],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(knots.join("model.json")).expect("model.json")).expect("json");
+    assert_eq!((config["clock_knots"].as_u64(), config["obs_dim"].as_u64()), (Some(6), Some(18 + 1 + 6)));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(knots.join("train.json")).expect("train.json")).expect("json");
+    assert_eq!(v["clock_knots"].as_u64(), Some(6));
+    let knots_weights = knots.join("model.safetensors").display().to_string();
+    let out =
+        tacdiff(&["model", "eval", &knots_weights, "--obs", &vec!["0.1"; 50].join(","), "--samples", "3"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // Knots need the clock's limit, and at least two of them.
+    let out = short(&dir.join("no-limit"), &[&data_s], &["--clock", "--clock-knots", "6"]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let out =
+        short(&dir.join("one-knot"), &[&data_s], &["--clock", "--clock-max", "0.5", "--clock-knots", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("clock_knots = 1"), "{}", text(&out.stderr));
     let png = dir.join("denoise.png");
     let out =
         tacdiff(&["model", "plot-denoise", &weights, "--samples", "3", "-o", &png.display().to_string()]);

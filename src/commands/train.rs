@@ -135,6 +135,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     model.normalise = args.normalise;
     model.clock = args.clock;
     model.clock_max_s = args.clock_max;
+    model.clock_knots = args.clock_knots.unwrap_or(0);
     model.pose = args.pose;
     model.internal_wrench = !args.no_internal_wrench;
     model.obs_dim = model.layout_obs_dim();
@@ -143,7 +144,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     model.validate().map_err(|e| {
         anyhow::anyhow!(
-            "the model configuration (--neurons {}, --clock, --clock-max, --pose, --no-internal-wrench): {e}",
+            "the model configuration (--neurons {}, --clock, --clock-max, --clock-knots, --pose, --no-internal-wrench): {e}",
             args.neurons
         )
     })?;
@@ -155,12 +156,14 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             if m.config != model {
                 return Err(anyhow::anyhow!(
                     "--init {}: its model.json describes another model than the flags do (width {}, clock {}, \
-                     clock_max_s {:?}, pose {}, internal_wrench {}, normalise {}, beta2 {}; the flags: width {}, \
-                     clock {}, clock_max_s {:?}, pose {}, internal_wrench {}, normalise {}, beta2 {})",
+                     clock_max_s {:?}, clock_knots {}, pose {}, internal_wrench {}, normalise {}, beta2 {}; the flags: \
+                     width {}, clock {}, clock_max_s {:?}, clock_knots {}, pose {}, internal_wrench {}, normalise {}, \
+                     beta2 {})",
                     path.display(),
                     m.config.hidden,
                     m.config.clock,
                     m.config.clock_max_s,
+                    m.config.clock_knots,
                     m.config.pose,
                     m.config.internal_wrench,
                     m.config.normalise,
@@ -168,6 +171,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                     model.hidden,
                     model.clock,
                     model.clock_max_s,
+                    model.clock_knots,
                     model.pose,
                     model.internal_wrench,
                     model.normalise,
@@ -273,7 +277,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "neurons": args.neurons, "parameters": cfg.model.parameter_count(),
         "epochs_planned": args.epochs, "epochs_run": outcome.history.len(), "steps": last.map_or(0, |r| r.steps),
         "batch": args.batch, "lr": args.lr, "init": args.init.as_ref().map(|p| p.display().to_string()), "seed": args.seed, "budget_s": args.budget,
-        "normalise": args.normalise, "clock": args.clock, "clock_max_s": args.clock_max, "pose": args.pose, "internal_wrench": !args.no_internal_wrench, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
+        "normalise": args.normalise, "clock": args.clock, "clock_max_s": args.clock_max, "clock_knots": args.clock_knots, "pose": args.pose, "internal_wrench": !args.no_internal_wrench, "beta2": cfg.model.beta2, "action": action_column_name(args.action),
         "first_val_loss": first_val, "last_val_loss": last_val, "last_train_loss": last.map(|r| r.train_loss),
         "wall_s": t0.elapsed().as_secs_f64(),
     });

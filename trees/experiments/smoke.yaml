@@ -25,11 +25,11 @@ policies:
     set: ["tree=../diffusion-aligned-insertion.yaml"]
     rates_hz: [1000, 100]
     filters: [ds, hold]
-  # The shipped DF1 in the paper's tree (trees/models/cuboid-df1-pose).
+  # The shipped DF1 in the paper's tree (trees/models/cuboid-df1-soft-yaw).
   - label: DF1
     paper: DF1
     tasks:
       cuboid: ../tasks/cuboid-diffusion.yaml
-    model: ../models/cuboid-df1-pose/model.safetensors
+    model: ../models/cuboid-df1-soft-yaw/model.safetensors
     rates_hz: [503.8]
     filters: [ds]

@@ -57,6 +57,15 @@ pub struct ModelConfig {
     /// the demonstrations' timed part do not feed it clocks it never saw. `None`: no limit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub clock_max_s: Option<f64>,
+    /// Hat features of the clock (`tacdiff train --clock-knots K`; 0: none): K more values per
+    /// observation, after the clock, the weights with which the clamped clock interpolates
+    /// between K knots spread evenly over [0, clock_max_s]. The knot k's value is
+    /// max(0, 1 - |t - k h| / h), h = clock_max_s / (K - 1): at most two are non-zero and
+    /// they sum to 1. A network fed the clock as one value blurs the expert's sharp timed steps
+    /// (a smooth function of one input); over the knots its first layer is any piecewise-linear
+    /// function of time with breaks h apart.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub clock_knots: usize,
     /// Whether each observation carries the TCP pose in the nominal hole frame (not in the
     /// paper; `tacdiff train --pose`): position [m] and rotation vector [rad], after the paper's
     /// values and before the clock.
@@ -78,8 +87,15 @@ pub const PAPER_OBS_DIM: usize = 18;
 /// released buffer's -1 and -7).
 pub const CLOCK_LAG_S: f64 = 0.006;
 
+/// Most clock knots a model may take (a 306-value input at most).
+pub const MAX_CLOCK_KNOTS: usize = 128;
+
 /// Widest network input the layout functions write (two observations of every value).
-pub const MAX_INPUT_WIDTH: usize = 2 * (PAPER_OBS_DIM + 6 + 1);
+pub const MAX_INPUT_WIDTH: usize = 2 * (PAPER_OBS_DIM + 6 + 1 + MAX_CLOCK_KNOTS);
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
 
 impl Default for ModelConfig {
     fn default() -> Self {
@@ -106,6 +122,7 @@ impl ModelConfig {
             residual_div: 1.414,
             clock: false,
             clock_max_s: None,
+            clock_knots: 0,
             pose: false,
             internal_wrench: true,
         }
@@ -121,23 +138,29 @@ impl ModelConfig {
     /// choices.
     pub fn inputs_in_words(&self) -> String {
         if self.has_extra_inputs() {
-            format!("clock {}, pose {}, internal wrench {}", self.clock, self.pose, self.internal_wrench)
+            let knots =
+                if self.clock_knots > 0 { format!(" ({} knots)", self.clock_knots) } else { String::new() };
+            format!(
+                "clock {}{knots}, pose {}, internal wrench {}",
+                self.clock, self.pose, self.internal_wrench
+            )
         } else {
             "the paper's inputs".to_string()
         }
     }
 
     /// Values of one observation in this layout: the paper's 18, less the internal wrench's 6
-    /// when it is dropped, plus 6 with the pose and 1 with the clock.
+    /// when it is dropped, plus 6 with the pose, 1 with the clock and one per clock knot.
     pub fn layout_obs_dim(&self) -> usize {
         PAPER_OBS_DIM - if self.internal_wrench { 0 } else { INTERNAL.len() }
             + if self.pose { 6 } else { 0 }
             + usize::from(self.clock)
+            + self.clock_knots
     }
 
     /// Writes one observation's values in this layout into `out` (at least
     /// [`Self::layout_obs_dim`] long) and returns how many: the paper's values in their order
-    /// (without f_in, tau_in unless `internal_wrench`), the pose, the clock [s].
+    /// (without f_in, tau_in unless `internal_wrench`), the pose, the clock [s], its knots.
     pub fn write_observation(&self, obs: &[f32], pose: &[f32; 6], clock_s: f32, out: &mut [f32]) -> usize {
         let mut n = 0;
         for (i, v) in obs.iter().take(PAPER_OBS_DIM).enumerate() {
@@ -151,8 +174,16 @@ impl ModelConfig {
             n += 6;
         }
         if self.clock {
-            out[n] = self.clock_max_s.map_or(clock_s, |m| clock_s.min(m as f32));
+            let t = self.clock_max_s.map_or(clock_s, |m| clock_s.min(m as f32));
+            out[n] = t;
             n += 1;
+            if let (Some(m), true) = (self.clock_max_s, self.clock_knots > 1) {
+                let h = (m / (self.clock_knots - 1) as f64) as f32;
+                for (k, v) in out[n..n + self.clock_knots].iter_mut().enumerate() {
+                    *v = (1.0 - (t - k as f32 * h).abs() / h).max(0.0);
+                }
+                n += self.clock_knots;
+            }
         }
         n
     }
@@ -222,8 +253,9 @@ impl ModelConfig {
         }
         if self.has_extra_inputs() && self.obs_dim != self.layout_obs_dim() {
             return bad(format!(
-                "clock = {}, pose = {}, internal_wrench = {} need obs_dim = {}, not {}",
+                "clock = {}, clock_knots = {}, pose = {}, internal_wrench = {} need obs_dim = {}, not {}",
                 self.clock,
+                self.clock_knots,
                 self.pose,
                 self.internal_wrench,
                 self.layout_obs_dim(),
@@ -234,6 +266,14 @@ impl ModelConfig {
             && !(self.clock && m.is_finite() && m > 0.0)
         {
             return bad(format!("clock_max_s = {m} (needs clock = true and a positive number of seconds)"));
+        }
+        if self.clock_knots > 0
+            && !(self.clock_max_s.is_some() && (2..=MAX_CLOCK_KNOTS).contains(&self.clock_knots))
+        {
+            return bad(format!(
+                "clock_knots = {} (needs clock = true, clock_max_s and 2..={MAX_CLOCK_KNOTS} knots)",
+                self.clock_knots
+            ));
         }
         if self.n_obs != 2 {
             return bad(format!("n_obs = {} (the network takes exactly 2 observations)", self.n_obs));

@@ -34,7 +34,7 @@ pub mod noise;
 pub mod onnx;
 mod schedule;
 
-pub use config::{CLOCK_LAG_S, MAX_INPUT_WIDTH, ModelConfig, PAPER_OBS_DIM};
+pub use config::{CLOCK_LAG_S, MAX_CLOCK_KNOTS, MAX_INPUT_WIDTH, ModelConfig, PAPER_OBS_DIM};
 pub use error::ModelError;
 pub use forward::gelu;
 pub use io::{CONFIG_METADATA_KEY, WeightDtype, check_model_file, config_path, read_model_file};

@@ -304,3 +304,46 @@ fn the_input_layout_is_checked_and_the_clock_stops_at_its_limit() {
     let round = ModelConfig::from_json(&c.to_json(), "test").expect("round trip");
     assert_eq!(round, c);
 }
+
+#[test]
+fn the_clock_knots_interpolate_the_clamped_clock_and_are_checked() {
+    use tacdiff_core::policy::PolicyContext;
+    let mut c =
+        ModelConfig { clock: true, clock_knots: 5, internal_wrench: false, ..ModelConfig::with_hidden(128) };
+    c.obs_dim = c.layout_obs_dim();
+    assert_eq!(c.obs_dim, 12 + 1 + 5);
+    let e = c.validate().expect_err("knots without a limit");
+    assert!(e.to_string().contains("clock_knots = 5"), "{e}");
+    c.clock_max_s = Some(4.0);
+    c.validate().expect("5 knots over 4 s");
+    let input = [0.0f32; 36];
+    let mut x = [0.0f32; tacdiff_diffusion_model::MAX_INPUT_WIDTH];
+    // Knots at 0, 1, 2, 3, 4 s; the previous observation is 6 ms earlier.
+    for (clock_s, now) in [
+        (0.0, [1.0, 0.0, 0.0, 0.0, 0.0]),
+        (2.25, [0.0, 0.0, 0.75, 0.25, 0.0]),
+        (7.0, [0.0, 0.0, 0.0, 0.0, 1.0]),
+    ] {
+        let ctx = PolicyContext { clock_s, pose: [0.0; 6], pose_prev: [0.0; 6], tick: 0 };
+        assert_eq!(c.network_input(&input, &ctx, &mut x), 36);
+        for (k, want) in now.iter().enumerate() {
+            assert!((x[13 + k] - want).abs() < 1e-6, "clock {clock_s}, knot {k}: {} not {want}", x[13 + k]);
+        }
+        let sum: f32 = x[18 + 13..36].iter().sum();
+        if clock_s > 0.0 {
+            assert!((sum - 1.0).abs() < 1e-6, "previous observation's knots sum to {sum}");
+        } else {
+            // The hand-over's previous observation lies 6 ms before the first knot.
+            assert!((x[18 + 13] - 0.994).abs() < 1e-6 && (sum - 0.994).abs() < 1e-6, "{:?}", &x[31..36]);
+        }
+    }
+    let round = ModelConfig::from_json(&c.to_json(), "test").expect("round trip");
+    assert_eq!(round, c);
+    for bad in [1, tacdiff_diffusion_model::MAX_CLOCK_KNOTS + 1] {
+        c.clock_knots = bad;
+        c.obs_dim = c.layout_obs_dim();
+        assert!(c.validate().expect_err("bad count").to_string().contains("clock_knots"), "{bad} knots");
+    }
+    // An older model.json (no key) reads as no knots.
+    assert!(!ModelConfig::with_hidden(128).to_json().contains("clock_knots"));
+}

@@ -72,11 +72,14 @@ pub struct NativeOptions {
     pub seed: u64,
     /// Force an instruction set (None: the best available).
     pub isa: Option<Isa>,
+    /// Scale of the sampling noise (the `noise_scale` parameter; 1: the DDPM sampler as
+    /// trained, 0: no noise, every action the deterministic path from y_T = 0).
+    pub noise_scale: f32,
 }
 
 impl Default for NativeOptions {
     fn default() -> Self {
-        Self { threads: 1, precision: Precision::F32, trace: false, seed: 0, isa: None }
+        Self { threads: 1, precision: Precision::F32, trace: false, seed: 0, isa: None, noise_scale: 1.0 }
     }
 }
 
@@ -84,6 +87,7 @@ impl Default for NativeOptions {
 pub struct NativePolicy {
     engine: Engine,
     noise: NoiseStream,
+    noise_scale: f32,
     xin: Vec<f32>,
     out: Vec<f32>,
     trace_on: bool,
@@ -108,6 +112,9 @@ impl NativePolicy {
         if !(1..=2).contains(&opts.threads) {
             return Err(NativeError::Option(format!("threads = {} (1 or 2)", opts.threads)));
         }
+        if !(0.0..=1.0).contains(&opts.noise_scale) {
+            return Err(NativeError::Option(format!("noise_scale = {} (0..=1)", opts.noise_scale)));
+        }
         let isa = opts.isa.unwrap_or_else(Isa::detect);
         if !isa.available() {
             return Err(NativeError::Option(format!(
@@ -124,6 +131,7 @@ impl NativePolicy {
         Ok(Self {
             engine,
             noise,
+            noise_scale: opts.noise_scale,
             xin: vec![0.0; m.config.input_width()],
             out: vec![0.0; a],
             trace_on: opts.trace,
@@ -140,9 +148,10 @@ impl NativePolicy {
         self.noise.reseed(seed);
     }
 
-    /// One action from `obs` with noise drawn from the policy's generator.
+    /// One action from `obs` with noise drawn from the policy's generator (scaled by
+    /// [`NativeOptions::noise_scale`]).
     pub fn act_slice(&mut self, obs: &[f32]) -> Result<&[f32], NativeError> {
-        self.noise.draw();
+        self.noise.draw_scaled(self.noise_scale);
         self.run(obs, None)
     }
 
@@ -272,7 +281,15 @@ const PRECISION: Param<Precision> = Param::choice(
 );
 const TRACE: Param<bool> =
     Param::flag("trace", false, "Record a_tau after every denoising call (NativePolicy::trace).");
-const OWN: &[ParamSpec] = &[PRECISION.spec(), TRACE.spec()];
+const NOISE_SCALE: Param<f64> = Param::scalar(
+    "noise_scale",
+    "",
+    1.0,
+    0.0,
+    1.0,
+    "Scale of the sampling noise (the initial y_T and every step's z): 1 samples the trained distribution, 0 gives the deterministic path from y_T = 0 (the same action for the same input).",
+);
+const OWN: &[ParamSpec] = &[PRECISION.spec(), TRACE.spec(), NOISE_SCALE.spec()];
 const SHARED: &[ParamSpec] = &[backend::params::MODEL.spec(), backend::params::SEED.spec(), THREADS.spec()];
 const PARAMS: [ParamSpec; SHARED.len() + OWN.len()] = concat(&[SHARED, OWN]);
 
@@ -286,6 +303,7 @@ impl NativeFactory {
             trace: params.get(TRACE),
             seed: backend::params::seed(params)?,
             isa: None,
+            noise_scale: params.get(NOISE_SCALE) as f32,
         };
         let m = Model::load(path)?;
         let c = &m.config;

@@ -188,6 +188,34 @@ fn seeds_reproduce_and_threads_agree() {
 }
 
 #[test]
+fn the_noise_scale_narrows_the_samples_and_zero_makes_them_one_action() {
+    let m = Model::random(&ModelConfig::with_hidden(128), 5).expect("model");
+    let x: [f32; 36] = obs(4).try_into().expect("36");
+    let spread = |noise_scale: f32| -> f32 {
+        let mut p =
+            NativePolicy::from_model(&m, NativeOptions { seed: 3, noise_scale, ..NativeOptions::default() })
+                .expect("native");
+        let a: Vec<[f32; 6]> = (0..40).map(|_| p.act(&x).expect("act")).collect();
+        let mean = a.iter().fold([0.0f32; 6], |s, v| std::array::from_fn(|i| s[i] + v[i] / a.len() as f32));
+        a.iter().map(|v| v.iter().zip(&mean).map(|(x, m)| (x - m).powi(2)).sum::<f32>()).sum::<f32>()
+            / a.len() as f32
+    };
+    let (full, half, none) = (spread(1.0), spread(0.5), spread(0.0));
+    assert!(half < full && none < 1e-12, "spread {full} at 1, {half} at 0.5, {none} at 0");
+    // The same deterministic action as the reference sampler fed zero noise.
+    let mut p = NativePolicy::from_model(&m, NativeOptions { noise_scale: 0.0, ..NativeOptions::default() })
+        .expect("native");
+    let got = p.act(&x).expect("act");
+    let want =
+        m.sample(&Schedule::new(&m.config), &x, &vec![0.0; m.config.noise_len()], None).expect("reference");
+    assert!(rel_err(&got, &want) < 1e-4, "{got:?} against {want:?}");
+    let e = NativePolicy::from_model(&m, NativeOptions { noise_scale: 1.5, ..NativeOptions::default() })
+        .err()
+        .expect("1.5 refused");
+    assert!(e.to_string().contains("noise_scale"), "{e}");
+}
+
+#[test]
 fn bad_inputs_are_errors_not_panics() {
     let m = Model::random(&ModelConfig::with_hidden(128), 4).expect("model");
     for threads in [1, 2] {

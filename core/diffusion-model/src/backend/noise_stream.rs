@@ -37,6 +37,16 @@ impl NoiseStream {
         &self.buf
     }
 
+    /// Draws the next action's noise scaled by `scale` (the sampler's temperature: 1 the
+    /// trained distribution, 0 no noise at all, the mean path from y_T = 0). No allocation.
+    pub fn draw_scaled(&mut self, scale: f32) -> &[f32] {
+        fill_standard_normal(&mut self.rng, &mut self.buf);
+        if scale != 1.0 {
+            self.buf.iter_mut().for_each(|v| *v *= scale);
+        }
+        &self.buf
+    }
+
     /// The last noise drawn.
     pub fn current(&self) -> &[f32] {
         &self.buf
@@ -63,6 +73,12 @@ mod tests {
             fill_standard_normal(&mut rng, &mut want);
             assert_eq!(s.draw(), &want[..]);
         }
+        s.reseed(7);
+        let mut rng = noise_rng(7);
+        fill_standard_normal(&mut rng, &mut want);
+        let half: Vec<f32> = want.iter().map(|v| v * 0.5).collect();
+        assert_eq!(s.draw_scaled(0.5), &half[..]);
+        assert!(s.draw_scaled(0.0).iter().all(|v| *v == 0.0));
         s.reseed(7);
         let mut rng = noise_rng(7);
         fill_standard_normal(&mut rng, &mut want);
