@@ -177,7 +177,7 @@ impl ModelConfig {
             let t = self.clock_max_s.map_or(clock_s, |m| clock_s.min(m as f32));
             out[n] = t;
             n += 1;
-            if let (Some(m), true) = (self.clock_max_s, self.clock_knots > 1) {
+            if let Some(m) = self.clock_max_s.filter(|_| self.clock_knots > 1) {
                 let h = (m / (self.clock_knots - 1) as f64) as f32;
                 for (k, v) in out[n..n + self.clock_knots].iter_mut().enumerate() {
                     *v = (1.0 - (t - k as f32 * h).abs() / h).max(0.0);

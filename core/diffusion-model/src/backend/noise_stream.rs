@@ -33,8 +33,7 @@ impl NoiseStream {
 
     /// Draws the next action's noise (no allocation).
     pub fn draw(&mut self) -> &[f32] {
-        fill_standard_normal(&mut self.rng, &mut self.buf);
-        &self.buf
+        self.draw_scaled(1.0)
     }
 
     /// Draws the next action's noise scaled by `scale` (the sampler's temperature: 1 the
