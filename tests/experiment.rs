@@ -34,6 +34,28 @@ fn ok(o: &Output) {
     );
 }
 
+/// Every shipped experiment config reads, and every task and model file it names is in the
+/// repository: a model renamed or removed fails here, not an hour into a grid.
+#[test]
+fn shipped_experiment_configs_name_files_that_exist() {
+    let mut names = Vec::new();
+    for e in std::fs::read_dir(root().join("trees/experiments")).expect("folder").flatten() {
+        let p = e.path();
+        if p.extension().and_then(|x| x.to_str()) != Some("yaml") {
+            continue;
+        }
+        let cfg = tacdiff_evaluation::load_config(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        for entry in &cfg.file.policies {
+            if let Some(model) = &entry.model {
+                assert!(cfg.resolve(model).is_file(), "{}: {model}", p.display());
+            }
+        }
+        names.push(cfg.name());
+    }
+    names.sort();
+    assert_eq!(names, ["paper", "paper-df3", "paper-df4", "smoke"]);
+}
+
 /// A point-mass grid (milliseconds per trial): the expert, and the expert with a time limit too
 /// short to finish, so both outcomes and two end reasons occur.
 fn point_mass_config(dir: &Path, poses: u32) -> PathBuf {

@@ -9,10 +9,12 @@ description: >
   opt-in layout, not the paper's 18 values: the TCP pose in the nominal hole frame and the
   policy's clock (stopping at 4 s, with 81 hat features of it) beside the external wrench and the
   twist, without the internal wrench (model.json; doc/imitation.md says why). DF3 runs with `--set
-  policy.params.model=../models/cuboid-df3-soft-yaw/model.safetensors --set policy.rate_hz=141.8`;
+  policy.params.model=../models/cuboid-df3-soft-yaw/model.safetensors --set policy.rate_hz=141.8`,
+  DF4 (f16) with `--set policy.params.model=../models/cuboid-df4-soft-yaw/model.safetensors --set
+  policy.rate_hz=51.2 --set policy.params.precision=f16`;
   the models trained for the released impedance with `--set tree=../diffusion-insertion.yaml
-  --set policy.params.model=../models/cuboid-df2-pose/model.safetensors` (or -df1-pose, -df3-pose,
-  -df4-pose; the paper's 18-value DF1: cuboid-df1, which does not insert); `--set
+  --set policy.params.model=../models/cuboid-df2-pose/model.safetensors` (or -df1-pose,
+  -df3-pose; the paper's 18-value DF1: cuboid-df1, which does not insert); `--set
   policy.backend=constant --set policy.params={}` runs the same tree with a zero policy output.
 driver:
   plugin: mujoco
