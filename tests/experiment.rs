@@ -44,12 +44,8 @@ fn shipped_experiment_configs_name_files_that_exist() {
         if p.extension().and_then(|x| x.to_str()) != Some("yaml") {
             continue;
         }
+        // load_config refuses a config whose task or model file is missing.
         let cfg = tacdiff_evaluation::load_config(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-        for entry in &cfg.file.policies {
-            if let Some(model) = &entry.model {
-                assert!(cfg.resolve(model).is_file(), "{}: {model}", p.display());
-            }
-        }
         names.push(cfg.name());
     }
     names.sort();
