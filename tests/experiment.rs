@@ -49,7 +49,7 @@ fn shipped_experiment_configs_name_files_that_exist() {
         names.push(cfg.name());
     }
     names.sort();
-    assert_eq!(names, ["paper", "paper-df3", "paper-df4", "smoke"]);
+    assert_eq!(names, ["paper", "paper-demonstrator", "paper-df3", "paper-df4", "smoke"]);
 }
 
 /// A point-mass grid (milliseconds per trial): the expert, and the expert with a time limit too

@@ -11,7 +11,9 @@ description: >
   says why); `DF1-paper-inputs` is the paper's 18-value observation, trained on the same
   demonstrations for the released impedance and run with it. `zero` is the tasks' tree with a
   zero policy output: what the tree does without the policy. DF3 is in its own config
-  (paper-df3.yaml) so that this grid and that one can run on separate machines.
+  (paper-df3.yaml) so that this grid and that one can run on separate machines. The `expert`
+  row runs each object's expert task, which gives the Key its own tree; the paper's baseline,
+  the demonstrated expert run unchanged on every object, is paper-demonstrator.yaml.
 seeds:
   # Evaluation seeds start at 100000: demonstrations (tacdiff collect, seeds 0..) and
   # optimisation (tacdiff optimize, seeds 1000..) use the seeds below, so no evaluated pose was
