@@ -5,10 +5,10 @@ description: >
   demonstrations show the corner moving slowly across the surface. The peg is shifted 2.2 mm
   towards -x and 2.5 mm towards -y (offset_m 0) instead of 3.5 mm along the corner diagonal, and a
   translational damping floor of 150 N s/m (about 33 mm/s under the 5 N corner push; 40 in
-  expert-insertion.yaml) holds in every phase, with the slide given 2 s.
-  On the Cuboid it inserts 99 of seeds 0..99, on the Key 50 of seeds 100000..100099 (the Cuboid's
-  tree: 2 of 50; the Key's own tree: 58 of 100 on the evaluation grid). doc/imitation.md, "Slow-slide demonstrations",
-  has what a policy trained on them does.
+  expert-insertion.yaml) holds in every phase, with the slide given 2 s. On the Cuboid it
+  inserts 99 of seeds 0..99, on the Key 50 of seeds 100000..100099 (the Cuboid's tree: 2 of
+  100000..100049; the Key's own tree: 58 of 100 on the evaluation grid). doc/imitation.md,
+  "Slow-slide demonstrations", has what a policy trained on them does.
 root:
   sequence:
     - subtree: approach-contact.yaml
